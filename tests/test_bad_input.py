@@ -104,19 +104,19 @@ PY = [sys.executable, "-m"]
 @pytest.mark.parametrize("command", [
     SWARM,
     [*SWARM, "no-such-command"],
-    [*PY, "swarm_planner.launcher", "run"],
-    [*PY, "swarm_planner.launcher", "run", "config/scenario1.yaml", "--rtf", "-2"],
-    [*PY, "swarm_planner.launcher", "run", "config/scenario1.yaml", "--agents-per-process", "0"],
-    [*PY, "swarm_planner.launcher", "run", "config/scenario1.yaml", "--algorithm", "gradient"],
-    [*PY, "swarm_planner.launcher", "run", "config/scenario1.yaml", "--set", "nobody:x:=1"],
-    [*PY, "swarm_planner.launcher", "run", "config/no-such-file.yaml"],
-    [*PY, "swarm_planner.launcher", "run", "config/scenario1.yaml", "--formation", "config/none.yaml"],
-    [*PY, "swarm_planner.report", "config"],
-    [*PY, "swarm_planner.campaign", "--scenario", "config/scenario1.yaml", "--seeds", "0"],
-    [*PY, "swarm_planner.campaign", "--scenario", "config/no-such-file.yaml"],
-    [*PY, "swarm_planner.bench_optimizers", "--trials", "0"],
-    [*PY, "swarm_planner.bench", "--variants", "twisted"],
-    [*PY, "swarm_planner.bench", "no-such-benchmark"],
+    [*PY, "swarm_bringup.launcher", "run"],
+    [*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--rtf", "-2"],
+    [*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--agents-per-process", "0"],
+    [*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--algorithm", "gradient"],
+    [*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--set", "nobody:x:=1"],
+    [*PY, "swarm_bringup.launcher", "run", "config/no-such-file.yaml"],
+    [*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--formation", "config/none.yaml"],
+    [*PY, "swarm_analysis.report", "config"],
+    [*PY, "swarm_analysis.campaign_table6", "--scenario", "config/scenario1.yaml", "--seeds", "0"],
+    [*PY, "swarm_analysis.campaign_table6", "--scenario", "config/no-such-file.yaml"],
+    [*PY, "swarm_analysis.campaign_table1", "--trials", "0"],
+    [*PY, "swarm_analysis.bench", "--variants", "twisted"],
+    [*PY, "swarm_analysis.bench", "no-such-benchmark"],
     [*PY, "uav_agent.consensus_cli", "--config", "config/no-such-file.yaml"],
     [*PY, "uav_agent.consensus_cli", "--config", "config/scenario1.yaml"],
 ], ids=lambda c: " ".join(c[-3:]))
@@ -128,7 +128,7 @@ def test_bad_command_lines_exit_2_with_a_message(command):
 
 def test_run_never_overwrites_a_recorded_bag(tmp_path):
     (tmp_path / "bag").mkdir()
-    result = subprocess.run([*PY, "swarm_planner.launcher", "run", "config/scenario1.yaml", "--record", str(tmp_path)],
+    result = subprocess.run([*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--record", str(tmp_path)],
                             cwd=REPO, capture_output=True, text=True, timeout=120)
     assert result.returncode == 2 and "exists already" in result.stderr
     assert list(tmp_path.iterdir()) == [tmp_path / "bag"]  # nothing started, nothing written

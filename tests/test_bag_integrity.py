@@ -39,7 +39,7 @@ def decode_all(bag: Path) -> dict[str, int]:
     """Deserialize every message of a bag; message counts per topic."""
     from rosbags.highlevel import AnyReader
 
-    from swarm_planner.recorder_node import swarm_typestore
+    from swarm_bringup.recorder_node import swarm_typestore
 
     counts: dict[str, int] = {}
     with AnyReader([bag], default_typestore=swarm_typestore()) as reader:
@@ -59,11 +59,11 @@ def _published(log: Path) -> dict[str, int]:
                                                      ("recorder", signal.SIGTERM, 3),
                                                      ("recorder", signal.SIGINT, 4)])
 def test_bag_survives_signals(tmp_path, target, sig, seed):
-    from swarm_planner.report import read_bag
+    from swarm_analysis.report import read_bag
 
     record = tmp_path / "rec"
     launcher = subprocess.Popen(
-        [sys.executable, "-m", "swarm_planner.launcher", "run", "config/scenario1.yaml", "--algorithm", "straight",
+        [sys.executable, "-m", "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--algorithm", "straight",
          "--model", "double_integrator", "--rtf", "40", "--record", str(record)],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     bag, logs = record / "bag", record / "logs"

@@ -131,7 +131,7 @@ def test_two_domains_do_not_see_each_others_topics(sandbox):
 
 def test_launcher_discovery_environment_keeps_the_callers_domain(monkeypatch):
     """The environment the launcher gives its processes: the caller's ROS_DOMAIN_ID (0 if unset)."""
-    from swarm_planner.launcher import discovery_environment
+    from swarm_bringup.launcher import discovery_environment
 
     monkeypatch.setenv("ROS_DOMAIN_ID", "57")
     env = discovery_environment(False)
@@ -155,7 +155,7 @@ def test_launcher_runs_the_swarm_on_the_callers_domain(sandbox, tmp_path):
     on_d1, on_d2 = _listener(sandbox, d1, "0-8"), _listener(sandbox, d2, "0-8")
     publisher = _publisher(sandbox, d1, tag)
     launcher = sandbox.start(
-        [sys.executable, "-m", "swarm_planner.launcher", "run", "config/scenario1.yaml", "--algorithm", "straight",
+        [sys.executable, "-m", "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--algorithm", "straight",
          "--model", "double_integrator", "--rtf", "10", "--timeout", "60", "--agents-per-process", "9",  # 6 s wall
          "--out", str(tmp_path / "run")],
         _env(d2), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from swarm_planner.campaign import improvement_percent, main, paired_wilcoxon, straight_line_bound
+from swarm_analysis.campaign_table6 import improvement_percent, main, paired_wilcoxon, straight_line_bound
 from swarm_planner.mission import (
     DEFAULT_WAYPOINTS,
     MissionContext,

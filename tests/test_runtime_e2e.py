@@ -19,7 +19,7 @@ FORMATION_RMS_BOUND = 400.0  # m, stated bound on the formation RMS error of a f
 
 def swarm_run(tmp_path: Path, *args: str, timeout: float = 600.0) -> tuple[int, dict, str]:
     out = tmp_path / "run"
-    command = [sys.executable, "-m", "swarm_planner.launcher", "run", *args]
+    command = [sys.executable, "-m", "swarm_bringup.launcher", "run", *args]
     if "--record" not in args:
         command += ["--out", str(out)]
     result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=timeout)
@@ -54,7 +54,7 @@ def test_skeleton_straight_planner_double_integrator(tmp_path):
 
 def test_scenario1_fovppso_fixed_wing_recorded(tmp_path):
     """Paper scenario 1 with FO-VPPSO and the fixed-wing model, recorded; the bag decodes."""
-    from swarm_planner.report import make_report, read_bag
+    from swarm_analysis.report import make_report, read_bag
 
     record = tmp_path / "rec"
     code, summary, output = swarm_run(tmp_path, "config/scenario1.yaml", "--rtf", "20", "--record", str(record))

@@ -1,4 +1,4 @@
-"""Tests of the Table 1 campaign (swarm_planner.bench_optimizers) and the bench dispatcher."""
+"""Tests of the Table 1 campaign (swarm_analysis.campaign_table1) and the bench dispatcher."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from scipy.stats import ranksums
 
-from swarm_planner import bench
-from swarm_planner.bench_optimizers import main as campaign_main
-from swarm_planner.bench_optimizers import outcome, ranksum_p
+from swarm_analysis import bench
+from swarm_analysis.campaign_table1 import main as campaign_main
+from swarm_analysis.campaign_table1 import outcome, ranksum_p
 
 SMALL = ["--dim", "3", "--trials", "6", "--iters", "20", "--particles", "8", "--batch", "4",
          "--functions", "F1,F7,F8", "--seed", "1", "--no-progress"]
@@ -107,7 +107,7 @@ def test_dispatcher_runs_the_campaign_by_default_and_rejects_unknown_names(
 
 def test_ctrl_c_writes_partial_reports_and_exits_130(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
-    command = [sys.executable, "-m", "swarm_planner.bench_optimizers", "--dim", "30", "--trials", "40",
+    command = [sys.executable, "-m", "swarm_analysis.campaign_table1", "--dim", "30", "--trials", "40",
                "--iters", "400", "--batch", "2", "--workers", "2", "--functions", "F1,F9,F10", "--out", str(out)]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                env=os.environ | {"PYTHONUNBUFFERED": "1"})
@@ -123,10 +123,10 @@ def test_ctrl_c_writes_partial_reports_and_exits_130(tmp_path: Path) -> None:
 
 
 def test_throughput_script_reports_every_method_against_the_floor(tmp_path: Path) -> None:
-    script = Path(__file__).resolve().parents[1] / "bench" / "optimizer_throughput.py"
     out = tmp_path / "throughput.json"
-    result = subprocess.run([sys.executable, str(script), "--dim", "5", "--iters", "20", "--repeats", "1",
-                             "--trials", "3", "--out", str(out)], capture_output=True, text=True, timeout=120)
+    result = subprocess.run([sys.executable, "-m", "swarm_analysis.bench", "throughput", "--dim", "5", "--iters", "20",
+                             "--repeats", "1", "--trials", "3", "--out", str(out)],
+                            capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr
     rows = json.loads(out.read_text())["results"]
     assert rows["numpy floor (bare PSO loop)"]["ratio"] == 1.0

@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 package_name = "swarm_planner"
@@ -11,23 +9,16 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
-        ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="UAV swarm team",
     maintainer_email="swarm@example.org",
-    description="Swarm path planning (PSO, VPPSO, FO-VPPSO), the planner node and the swarm tools.",
+    description="Swarm path planning: PSO, VPPSO, FO-VPPSO and FO-PSO, the mission cost model and the planner node.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "planner_node = swarm_planner.planner_node:main",
-            "recorder_node = swarm_planner.recorder_node:main",
-            "swarm_bench = swarm_planner.bench:main",
-            "swarm_plan = swarm_planner.campaign:main",
-            "swarm_run = swarm_planner.launcher:main",
-            "swarm_report = swarm_planner.report:main",
         ],
     },
 )

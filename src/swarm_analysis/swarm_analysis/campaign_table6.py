@@ -1,6 +1,6 @@
 """Offline planning campaign: every algorithm x every seed on one scenario, with statistics and figures.
 
-    python -m swarm_planner.campaign --scenario config/scenario1.yaml --algorithms pso,vppso,fovppso \
+    python -m swarm_analysis.campaign_table6 --scenario config/scenario1.yaml --algorithms pso,vppso,fovppso \
         --seeds 30 --out results/campaign_s1 [--iterations N --particles N --waypoints K --encoding E]
 
 Seeds are 0 .. seeds-1; run (algorithm, seed) plans the whole swarm with plan_swarm (wall and
@@ -27,8 +27,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from scipy.stats import wilcoxon
 
-from swarm_planner import figures
-from swarm_planner.cli_args import integer_at_least
+from swarm_analysis import figures
+from swarm_bringup.cli_args import integer_at_least
 from swarm_planner.mission import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, DEFAULT_WAYPOINTS, SwarmPlan, plan_swarm
 from swarm_planner.mission.encoding import ENCODINGS
 from swarm_planner.optim import METHOD_NAMES, METHODS, parse_options
@@ -72,7 +72,7 @@ def _algorithms(text: str) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m swarm_planner.campaign",
+    parser = _Parser(prog="python -m swarm_analysis.campaign_table6",
                      description="Plan a scenario with several algorithms and seeds; statistics and figures.")
     parser.add_argument("--scenario", required=True, help="scenario YAML file")
     parser.add_argument("--algorithms", type=_algorithms, default=["pso", "vppso", "fovppso"],

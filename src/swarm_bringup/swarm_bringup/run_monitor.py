@@ -2,7 +2,7 @@
 
 A run is over when every UAV has arrived or collided, when the simulated time passes the
 timeout, when a process died, or when the launcher got SIGINT/SIGTERM. The collected states are
-turned into the run's metrics by swarm_planner.metrics.
+turned into the run's metrics by swarm_bringup.run_metrics.
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 import swarm_topics as topics
+from swarm_bringup.run_metrics import TraceBuilder, run_metrics
 from swarm_msgs.msg import FormationStatus, SwarmPlan, UavState
-from swarm_planner.metrics import TraceBuilder, run_metrics
 from world_sim.messages import seconds_of
 from world_sim.scenario import Scenario
 from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED

@@ -1,6 +1,6 @@
 """Benchmark the swarm planner: time of one 9-UAV plan and of one vectorized fitness evaluation.
 
-    python -m swarm_planner.bench_planner --scenarios config/scenario1.yaml,config/scenario2.yaml \
+    python -m swarm_analysis.bench.planner --scenarios config/scenario1.yaml,config/scenario2.yaml \
         --methods pso,vppso,fovppso --seeds 3 --out results/bench
 
 What is measured, and how:
@@ -40,8 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from swarm_planner.bench_runtime import code_state
-from swarm_planner.cli_args import positive_int
+from swarm_analysis.provenance import code_state
+from swarm_bringup import CONFIG_DIR
+from swarm_bringup.cli_args import positive_int
 from swarm_planner.mission import planning
 from swarm_planner.mission.encoding import ENCODINGS
 from swarm_planner.mission.evaluation import MissionContext, evaluate_paths
@@ -49,8 +50,7 @@ from swarm_planner.mission.planning import DEFAULT_ITERATIONS, DEFAULT_PARTICLES
 from swarm_planner.optim import METHODS
 from world_sim.scenario import ScenarioError, load_scenario
 
-REPO = Path(__file__).resolve().parents[3]
-DEFAULT_SCENARIOS = (REPO / "config" / "scenario1.yaml", REPO / "config" / "scenario2.yaml")
+DEFAULT_SCENARIOS = (CONFIG_DIR / "scenario1.yaml", CONFIG_DIR / "scenario2.yaml")
 PLAN_METHODS = ("pso", "vppso", "fovppso")
 
 
@@ -95,7 +95,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--count-iters", type=positive_int, default=5,
                         help="iterations of the plan whose evaluate_paths calls are counted (default 5)")
     parser.add_argument("--quick", action="store_true", help="one seed, scenario 1 only, 10 timing repeats")
-    parser.add_argument("--out", type=Path, default=REPO / "results" / "bench",
+    parser.add_argument("--out", type=Path, default=Path("results") / "bench",
                         help="output folder of bench_planner.json (default results/bench)")
     args = parser.parse_args(argv)
     if args.quick:

@@ -1,12 +1,12 @@
 """Benchmark graceful degradation: formation error and mission completion vs message loss and delay.
 
-    python -m swarm_planner.bench_degradation --loss 0.1,0.2,0.3 --extra-delay 0.2 \
+    python -m swarm_analysis.bench.degradation --loss 0.1,0.2,0.3 --extra-delay 0.2 \
         --tau-factors 1.2,2 --lf-tau-factors 1.2 --rtf 20 --out results/bench
 
 Every condition is one full run of paper scenario 1 (9 UAVs, config/formation.yaml, the
 configured planner with a fixed seed, so every condition flies the same plan) through
-``swarm_planner.launcher run ... --set agent:NAME:=VALUE``, started as a child process exactly as
-``./scripts/swarm run`` does (see swarm_planner.bench_runtime.run_swarm). The outcome comes from
+``swarm_bringup.launcher run ... --set agent:NAME:=VALUE``, started as a child process exactly as
+``./scripts/swarm run`` does (see swarm_analysis.bench.runtime.run_swarm). The outcome comes from
 the launcher's summary.json: goals reached (k/9), collisions, formation RMS and max error (the
 agents' |x_m − slot_m| from /uavN/formation_status), minimum UAV separation, and wall time.
 A probe subscribed to every /uavN/formation_status also reports how many of its graph
@@ -55,14 +55,13 @@ from typing import Any
 
 import numpy as np
 
-from swarm_planner.bench_runtime import RunSpec, code_state, run_swarm
-from swarm_planner.cli_args import positive_float
+from swarm_analysis.bench.runtime.runs import RunSpec, run_swarm
+from swarm_analysis.provenance import code_state
+from swarm_bringup import CONFIG_DIR
+from swarm_bringup.cli_args import positive_float
 from uav_agent.agent_core import LinkSettings
 from uav_agent.consensus_cli import ConfigError, FormationConfig, load_config
 from uav_agent.delay_margin import delay_margin
-
-REPO = Path(__file__).resolve().parents[3]
-CONFIG = REPO / "config"
 
 
 def _float_list(low: float, high: float, what: str) -> Any:
@@ -145,8 +144,8 @@ def build_conditions(args: argparse.Namespace, tau: float, tau_star: float, tau_
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="swarm bench degradation", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", type=Path, default=CONFIG / "scenario1.yaml", help="scenario (default 1)")
-    parser.add_argument("--formation", type=Path, default=CONFIG / "formation.yaml",
+    parser.add_argument("--scenario", type=Path, default=CONFIG_DIR / "scenario1.yaml", help="scenario (default 1)")
+    parser.add_argument("--formation", type=Path, default=CONFIG_DIR / "formation.yaml",
                         help="formation config of the agents (default config/formation.yaml)")
     parser.add_argument("--loss", type=_float_list(0.0, 1.0, "--loss"), default=[0.1, 0.2, 0.3],
                         help="loss probabilities (default 0.1,0.2,0.3)")
@@ -162,7 +161,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="simulated seconds before a run gives up (default: the launcher's)")
     parser.add_argument("--quick", action="store_true",
                         help="3 conditions: baseline, largest loss, largest communication_delay")
-    parser.add_argument("--out", type=Path, default=REPO / "results" / "bench",
+    parser.add_argument("--out", type=Path, default=Path("results") / "bench",
                         help="output folder of bench_degradation.json and degradation.md (default results/bench)")
     args = parser.parse_args(argv)
     if args.seed < 0:

@@ -50,7 +50,7 @@ from numpy.typing import NDArray
 from scipy.stats import mannwhitneyu
 from tqdm import tqdm
 
-from swarm_planner.cli_args import positive_int
+from swarm_bringup.cli_args import positive_int
 from swarm_planner.optim import BOUNDARIES, METHOD_NAMES, METHODS, minimize_trials
 from swarm_planner.optim.benchmarks import BENCHMARKS, TABLE1_FUNCTIONS, VARIANTS, make_problem
 
@@ -324,7 +324,7 @@ def write_trials_csv(path: Path, results: list[UnitResult], args: argparse.Names
 
 def write_figures(out: Path, cells: dict, args: argparse.Namespace) -> list[Path]:
     """Convergence grids per variant and the FO-VPPSO β trace, as PNG."""
-    from swarm_planner.figures import plot_band_series, plot_convergence_grid, save_figure
+    from swarm_analysis.figures import plot_band_series, plot_convergence_grid, save_figure
 
     written = []
     for variant in args.variants:

@@ -1,4 +1,4 @@
-"""Start, watch and stop the whole swarm: ``./scripts/swarm run|demo|report`` (console: swarm_run).
+"""Start, watch and stop the whole swarm: ``./scripts/swarm run`` (console: ``ros2 run swarm_bringup swarm_run run``).
 
 ``run SCENARIO`` starts world_sim, the planner, the agents (one process each, or K per process
 with --agents-per-process) and optionally the bag recorder, each as its own OS process on the
@@ -15,7 +15,6 @@ import argparse
 import ctypes
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -25,16 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_planner.cli_args import non_negative_int, positive_float, positive_int
+from swarm_bringup import CONFIG_DIR
+from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int
 from swarm_planner.mission import PLANNERS
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
-REPO_CONFIG = Path(__file__).resolve().parents[3] / "config"
 GRACE_PERIOD = 5.0  # s a process gets to exit after SIGINT before SIGTERM, then SIGKILL
 PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
     """preexec_fn: the child gets SIGTERM if the launcher dies, so no process is orphaned."""
     libc = ctypes.CDLL(None, use_errno=True)
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
@@ -61,7 +60,7 @@ class SwarmProcesses:
         log_path = self.log_dir / f"{name}.log"
         log = log_path.open("w")
         process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                   env=self.env, preexec_fn=_die_with_parent)
+                                   env=self.env, preexec_fn=die_with_parent)
         log.close()
         child = Child(name, command, process, log_path)
         self.children.append(child)
@@ -100,12 +99,6 @@ def log_tail(path: Path, lines: int = 15) -> str:
         return ""
 
 
-
-
-
-
-
-
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", metavar="DIR", type=Path,
                         help="record every swarm topic to DIR/bag (rosbag2, MCAP) and write DIR/summary.json")
@@ -119,9 +112,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=non_negative_int, default=None, help="planner seed")
     parser.add_argument("--model", choices=("fixed_wing", "double_integrator"), default=None,
                         help="vehicle model of world_sim (default: config/swarm_params.yaml)")
-    parser.add_argument("--params", type=Path, default=REPO_CONFIG / "swarm_params.yaml",
+    parser.add_argument("--params", type=Path, default=CONFIG_DIR / "swarm_params.yaml",
                         help="ROS parameter file of all nodes (default config/swarm_params.yaml)")
-    parser.add_argument("--formation", type=Path, default=REPO_CONFIG / "formation.yaml",
+    parser.add_argument("--formation", type=Path, default=CONFIG_DIR / "formation.yaml",
                         help="formation/consensus configuration of the agents (default config/formation.yaml)")
     parser.add_argument("--timeout", type=positive_float, default=None,
                         help="simulated seconds before giving up (default: 2.5 x the slowest straight flight)")
@@ -135,13 +128,10 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swarm", description="Run the UAV swarm end to end.")
-    sub = parser.add_subparsers(dest="command", required=True)  # "report" is swarm_planner.report
+    sub = parser.add_subparsers(dest="command", required=True)  # demo and report: swarm_analysis
     run = sub.add_parser("run", help="run a scenario through all nodes")
     run.add_argument("scenario", type=Path, help="scenario YAML, e.g. config/scenario2.yaml")
     add_run_arguments(run)
-    demo = sub.add_parser("demo", help="scenario 2 with FO-VPPSO, recorded, then the report")
-    demo.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder (default results/demo)")
-    demo.add_argument("--rtf", type=positive_float, default=20.0, help="real-time factor (default 20)")
     return parser
 
 
@@ -172,7 +162,7 @@ def default_timeout(scenario: Scenario) -> float:
 
 def run(args: argparse.Namespace) -> int:
     """Run one scenario; returns the process exit code."""
-    from swarm_planner.run_monitor import monitor_run
+    from swarm_bringup.run_monitor import monitor_run
 
     scenario = load_scenario(args.scenario)
     for path, what in ((args.params, "--params"), (args.formation, "--formation")):
@@ -215,7 +205,7 @@ def run(args: argparse.Namespace) -> int:
     began = time.monotonic()
     try:
         if args.record:
-            processes.start("recorder", "swarm_planner.recorder_node",
+            processes.start("recorder", "swarm_bringup.recorder_node",
                             ["--params-file", str(args.params), "-p", f"output:={(args.record / 'bag').resolve()}",
                              *overrides.get("recorder", [])])
         processes.start("world_sim", "world_sim.world_node", world)
@@ -275,33 +265,10 @@ def print_summary(summary: dict) -> None:
           f"  (real-time factor {fmt(summary.get('real_time_factor'))})")
 
 
-def demo(args: argparse.Namespace) -> int:
-    """Scenario 2 with FO-VPPSO, recorded, then the report from the bag."""
-    from swarm_planner.report import make_report
-
-    bag = args.out / "bag"
-    if bag.exists():  # the demo's own output: a new demo replaces it
-        print(f"swarm demo: replacing the previous demo bag and report in {args.out}")
-        shutil.rmtree(bag)
-        shutil.rmtree(args.out / "report", ignore_errors=True)
-    run_args = build_parser().parse_args(["run", str(REPO_CONFIG / "scenario2.yaml"), "--record", str(args.out),
-                                          "--rtf", str(args.rtf), "--algorithm", "fovppso"])
-    code = run(run_args)
-    if bag.exists():
-        report_dir = make_report(bag, args.out / "report")
-        print(f"swarm demo: report in {report_dir}")
-    return code
-
-
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["report"]:
-        from swarm_planner.report import main as report_main
-
-        return report_main(argv[1:])
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     try:
-        return run(args) if args.command == "run" else demo(args)
+        return run(args)
     except ScenarioError as error:
         print(f"swarm: {error}", file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""Figures of a recorded run (used by swarm_planner.report): flown vs planned paths over the
+"""Figures of a recorded run (used by swarm_analysis.report): flown vs planned paths over the
 terrain, formation error vs time, minimum separation vs time, planner convergence and beta."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_planner.figures import plot_convergence, plot_paths_3d, plot_series, plot_time_series, save_figure
+from swarm_analysis.figures import plot_convergence, plot_paths_3d, plot_series, plot_time_series, save_figure
 from world_sim import safety
 
 

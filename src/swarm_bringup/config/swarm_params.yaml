@@ -1,5 +1,5 @@
 # ROS parameters of every node of the swarm. Used unchanged by ./scripts/swarm run (the launcher)
-# and by the launch file (ros2 launch swarm_planner swarm.launch.py); command-line options of
+# and by the launch file (ros2 launch swarm_bringup swarm.launch.py); command-line options of
 # either override single values. Units SI.
 
 world_sim:

@@ -1,15 +1,15 @@
-"""Benchmark dispatcher: ``./scripts/swarm bench [NAME] [args]`` (``ros2 run swarm_planner swarm_bench``).
+"""Benchmark dispatcher: ``./scripts/swarm bench [NAME] [args]`` (``ros2 run swarm_analysis swarm_bench``).
 
 Without NAME (or when the first argument is an option) it runs the paper's Table 1 campaign,
 ``optimizers``. NAME selects one benchmark module and the remaining arguments go to its ``main(argv)``:
 
-* ``optimizers``  — swarm_planner.bench_optimizers: the Table 1 campaign on F1–F13 (default).
-* ``planner``     — swarm_planner.bench_planner: wall time of one 9-UAV plan, vectorized fitness call.
-* ``runtime``     — swarm_planner.bench_runtime: achieved real-time factor, CPU per agent, latency.
-* ``degradation`` — swarm_planner.bench_degradation: formation error / mission vs loss and delay.
+* ``optimizers``  — swarm_analysis.campaign_table1: the Table 1 campaign on F1–F13 (default).
+* ``throughput``  — swarm_analysis.bench.throughput: optimizer wall time against a bare numpy PSO loop.
+* ``planner``     — swarm_analysis.bench.planner: wall time of one 9-UAV plan, vectorized fitness call.
+* ``runtime``     — swarm_analysis.bench.runtime: achieved real-time factor, CPU per agent, latency.
+* ``degradation`` — swarm_analysis.bench.degradation: formation error / mission vs loss and delay.
 
-The optimizer throughput against a bare numpy loop is the script ``bench/optimizer_throughput.py``
-(``./scripts/swarm bench throughput``). ``NAME --help`` shows that benchmark's options; an unknown
+``NAME --help`` shows that benchmark's options; an unknown
 NAME prints the usage on stderr and exits with status 2. The modules are imported lazily, so one benchmark's heavy
 imports (rclpy, scipy) are not paid by another.
 """
@@ -20,19 +20,19 @@ import importlib
 import sys
 
 BENCHMARKS: dict[str, tuple[str, str]] = {
-    "optimizers": ("swarm_planner.bench_optimizers", "paper Table 1 campaign on F1-F13 (the default)"),
-    "planner": ("swarm_planner.bench_planner", "wall time of one 9-UAV plan per algorithm and scenario"),
-    "runtime": ("swarm_planner.bench_runtime", "real-time factor, CPU per agent, state->command latency"),
-    "degradation": ("swarm_planner.bench_degradation", "formation/mission under message loss and delay"),
+    "optimizers": ("swarm_analysis.campaign_table1", "paper Table 1 campaign on F1-F13 (the default)"),
+    "throughput": ("swarm_analysis.bench.throughput", "optimizer wall time vs a bare numpy PSO loop"),
+    "planner": ("swarm_analysis.bench.planner", "wall time of one 9-UAV plan per algorithm and scenario"),
+    "runtime": ("swarm_analysis.bench.runtime", "real-time factor, CPU per agent, state->command latency"),
+    "degradation": ("swarm_analysis.bench.degradation", "formation/mission under message loss and delay"),
 }
 
 
 def usage() -> str:
-    lines = ["usage: ./scripts/swarm bench [NAME] [args]   (ros2 run swarm_planner swarm_bench [NAME] [args])", "",
+    lines = ["usage: ./scripts/swarm bench [NAME] [args]   (ros2 run swarm_analysis swarm_bench [NAME] [args])", "",
              "benchmarks (default: optimizers):"]
     lines += [f"  {name:<12} {text}" for name, (_, text) in BENCHMARKS.items()]
-    lines += ["  throughput   optimizer wall time vs a bare numpy PSO loop (./scripts/swarm bench throughput)",
-              "", "`./scripts/swarm bench NAME --help` lists the options of one benchmark."]
+    lines += ["", "`./scripts/swarm bench NAME --help` lists the options of one benchmark."]
     return "\n".join(lines)
 
 
@@ -54,7 +54,3 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exit_:  # argparse: --help (0) or bad arguments (2)
         code = exit_.code if isinstance(exit_.code, int) else (0 if exit_.code is None else 2)
     return int(code or 0)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_planner.cli_args import positive_int
+from swarm_bringup.cli_args import positive_int
 from swarm_planner.optim import METHODS, minimize, minimize_trials
 from swarm_planner.optim.benchmarks import sphere
 

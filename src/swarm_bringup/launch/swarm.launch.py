@@ -1,6 +1,6 @@
 """Whole swarm for a native ROS 2 Jazzy install:
 
-    ros2 launch swarm_planner swarm.launch.py scenario:=/path/to/scenario2.yaml [rtf:=20.0]
+    ros2 launch swarm_bringup swarm.launch.py scenario:=/path/to/scenario2.yaml [rtf:=20.0]
         [algorithm:=fovppso] [model:=fixed_wing] [record:=/path/to/bag]
 
 Same node names, namespaces and parameter file as ``./scripts/swarm run``: world_sim, planner,
@@ -19,7 +19,7 @@ from world_sim.scenario import load_scenario
 
 
 def _nodes(context, *args, **kwargs):
-    share = Path(get_package_share_directory("swarm_planner"))
+    share = Path(get_package_share_directory("swarm_bringup"))
     params = LaunchConfiguration("params").perform(context) or str(share / "config" / "swarm_params.yaml")
     formation = LaunchConfiguration("formation").perform(context) or str(share / "config" / "formation.yaml")
     scenario = LaunchConfiguration("scenario").perform(context) or str(share / "config" / "scenario2.yaml")
@@ -39,7 +39,7 @@ def _nodes(context, *args, **kwargs):
                    parameters=[params, {"uav_id": uav_id, "formation_config": formation}])
               for uav_id in uav_ids]
     if record:
-        nodes.append(Node(package="swarm_planner", executable="recorder_node", name="recorder", output="screen",
+        nodes.append(Node(package="swarm_bringup", executable="recorder_node", name="recorder", output="screen",
                           parameters=[params, {"output": record}]))
     return nodes
 

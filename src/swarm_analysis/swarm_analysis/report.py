@@ -1,7 +1,7 @@
 """Report of a recorded run, from the bag alone (``./scripts/swarm report DIR/bag``).
 
 The bag holds the scenario text (/world/scenario), the UAV states, formation status, plans and
-planner progress; the metrics are swarm_planner.metrics' (the same as the live summary) and the
+planner progress; the metrics are swarm_bringup.run_metrics' (the same as the live summary) and the
 figures: flown vs planned paths over the terrain, formation error vs time, minimum separation vs
 time, planner convergence and the fractional order beta.
 """
@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 from rosbags.highlevel import AnyReader
 
-from swarm_planner.metrics import RunTrace, TraceBuilder, run_metrics
+from swarm_bringup.run_metrics import RunTrace, TraceBuilder, run_metrics
 from world_sim.scenario import Scenario, parse_scenario
 
 
@@ -40,7 +40,7 @@ def _seconds(stamp) -> float:
 
 def read_bag(bag: Path) -> BagContents:
     """Decode the swarm topics of a bag (types from the bag's own message definitions)."""
-    from swarm_planner.recorder_node import swarm_typestore
+    from swarm_bringup.recorder_node import swarm_typestore
 
     with AnyReader([Path(bag)], default_typestore=swarm_typestore()) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
@@ -85,7 +85,7 @@ def read_bag(bag: Path) -> BagContents:
 
 def make_report(bag: Path, out: Path | None = None) -> Path:
     """Write summary.json and the figures of a bag into ``out`` (default: <bag>/../report)."""
-    from swarm_planner.report_figures import write_report_figures
+    from swarm_analysis.report_figures import write_report_figures
 
     out = Path(out) if out is not None else Path(bag).parent / "report"
     out.mkdir(parents=True, exist_ok=True)

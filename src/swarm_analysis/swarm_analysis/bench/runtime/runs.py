@@ -1,0 +1,187 @@
+"""One benchmark run: the probe, then the launcher; RTF windows, CPU samples and latency collected."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarm_analysis.bench.runtime.cpu import ChildSampler, cpu_report
+from swarm_analysis.bench.runtime.probe import latency_stats
+from swarm_bringup.launcher import die_with_parent
+
+# ---- one run ------------------------------------------------------------------------------------
+
+@dataclass
+class RunSpec:
+    """One launcher run of the benchmark."""
+
+    name: str
+    scenario: Path
+    formation: Path
+    n_uavs: int
+    agents_per_process: int = 1
+    rtfs: tuple[float, ...] = (20.0,)  # requested real-time factors, one window each (the first at start)
+    window: float | None = None  # wall s per RTF after the clock starts (None: until the run ends itself)
+    timeout: float | None = None  # simulated s (launcher --timeout)
+    algorithm: str | None = None
+    seed: int | None = None
+    settings: list[str] = field(default_factory=list)  # launcher --set NODE:NAME:=VALUE
+    probe_uavs: list[int] = field(default_factory=list)
+    status_uavs: list[int] = field(default_factory=list)
+    startup_timeout: float | None = None  # wall s for the first plan and clock (None: the monitor's 120 s)
+
+
+def _tail(path: Path, lines: int = 15) -> str:
+    try:
+        return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
+    except OSError:
+        return ""
+
+
+def launcher_command(spec: RunSpec, out: Path) -> list[str]:
+    command = [sys.executable, "-m", "swarm_analysis.bench.runtime", "launch", "--stop-file", str(out / "stop")]
+    if spec.startup_timeout is not None:
+        command += ["--startup-timeout", f"{spec.startup_timeout:g}"]
+    command += ["run", str(spec.scenario), "--out", str(out), "--rtf", f"{spec.rtfs[0]:g}",
+                "--agents-per-process", str(spec.agents_per_process), "--formation", str(spec.formation)]
+    if spec.timeout is not None:
+        command += ["--timeout", f"{spec.timeout:g}"]
+    if spec.algorithm:
+        command += ["--algorithm", spec.algorithm]
+    if spec.seed is not None:
+        command += ["--seed", str(spec.seed)]
+    for setting in spec.settings:
+        command += ["--set", setting]
+    return command
+
+
+def _clock_started(log: Path) -> float | None:
+    try:
+        for line in log.read_text(errors="replace").splitlines():
+            if line.startswith("clock started "):
+                return float(line.split()[2])
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
+def _stop(process: subprocess.Popen, first: int, grace: float) -> int:
+    """Send ``first`` (SIGINT/SIGTERM), wait ``grace`` s, then kill; returns the exit code."""
+    if process.poll() is None:
+        process.send_signal(first)
+    try:
+        return process.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        return process.wait()
+
+
+def run_swarm(spec: RunSpec, out: Path, *, sample_period: float = 0.5, settle: float = 2.0) -> dict[str, Any]:
+    """Start the probe, then the launcher; switch RTFs / stop after the windows; collect everything."""
+    out.mkdir(parents=True, exist_ok=True)
+    control = out / "set_rtf"
+    for stale in ("summary.json", "probe.json", "set_rtf", "stop"):
+        (out / stale).unlink(missing_ok=True)
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.setdefault("ROS_DOMAIN_ID", "0")
+    probe_command = [sys.executable, "-m", "swarm_analysis.bench.runtime", "probe", "--out", str(out / "probe.json"),
+                     "--control", str(control)]
+    if spec.probe_uavs:
+        probe_command += ["--uavs", ",".join(map(str, spec.probe_uavs))]
+    if spec.status_uavs:
+        probe_command += ["--status-uavs", ",".join(map(str, spec.status_uavs))]
+    probe_log = out / "probe.log"
+    with probe_log.open("w") as log:
+        probe = subprocess.Popen(probe_command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                 env=env, preexec_fn=die_with_parent)
+    deadline = time.monotonic() + 60.0
+    while "probe ready" not in probe_log.read_text() and probe.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    command = launcher_command(spec, out)
+    began = time.monotonic()
+    with (out / "launcher.log").open("w") as log:
+        launcher = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                    env=env, preexec_fn=die_with_parent)
+    sampler = ChildSampler(launcher.pid, {probe.pid: "probe"}, sample_period)
+    sampler.start()
+    if spec.window is not None:
+        limit = (spec.startup_timeout or 120.0) + len(spec.rtfs) * spec.window + 90.0
+    else:
+        limit = (spec.startup_timeout or 120.0) + 3.0 * (spec.timeout or 3600.0) / spec.rtfs[0] + 90.0
+    started, switched, stopped_by_bench, stop_sent = None, 1, False, 0.0
+    try:
+        while launcher.poll() is None:
+            time.sleep(0.2)
+            now = time.monotonic()
+            if started is None:
+                started = _clock_started(probe_log)
+            if started is not None and spec.window is not None and not stopped_by_bench:
+                if switched < len(spec.rtfs) and now >= started + switched * spec.window:
+                    control.write_text(f"{spec.rtfs[switched]:g}")
+                    switched += 1
+                elif now >= started + len(spec.rtfs) * spec.window:
+                    (out / "stop").touch()
+                    stopped_by_bench, stop_sent = True, now
+            if now - began > limit and not stopped_by_bench:
+                (out / "stop").touch()
+                stopped_by_bench, stop_sent = True, now
+            if stopped_by_bench and now - stop_sent > 60.0:  # the monitor did not react: interrupt
+                _stop(launcher, signal.SIGINT, 30.0)
+        code = launcher.wait()
+    finally:
+        if launcher.poll() is None:
+            _stop(launcher, signal.SIGINT, 60.0)
+        sampler.stop()
+        _stop(probe, signal.SIGTERM, 20.0)
+    wall = time.monotonic() - began
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else None
+    probe_data = json.loads((out / "probe.json").read_text()) if (out / "probe.json").is_file() else None
+    result = {"name": spec.name, "command": command, "launcher_exit_code": code,
+              "stopped_by_bench": stopped_by_bench, "total_wall_s": wall, "summary": summary,
+              "startup_wall_s": (started - began) if started is not None else None,
+              "probe": probe_data and {k: v for k, v in probe_data.items() if k not in ("latency_raw", "clock")},
+              "cpu_whole_run": cpu_report(list(sampler.tracked.values()), None, None, sampler.machine),
+              "windows": window_reports(spec, started, probe_data, sampler, settle), "out": str(out)}
+    if summary is None or code not in (0, 1, 130) or (code == 130 and not stopped_by_bench):
+        logs = sorted((out / "logs").glob("*.log")) if (out / "logs").is_dir() else []
+        result["error"] = {"launcher_log_tail": _tail(out / "launcher.log"),
+                           "log_tails": {p.name: _tail(p) for p in logs[:8]}}
+    return result
+
+
+def window_reports(spec: RunSpec, started: float | None, probe: dict[str, Any] | None, sampler: ChildSampler,
+                   settle: float = 2.0) -> list[dict[str, Any]]:
+    """RTF, CPU and latency of every RTF window (the first ``settle`` s of each skipped)."""
+    if started is None or not probe or not probe.get("clock"):
+        return []
+    clock = np.asarray(probe["clock"], dtype=float)
+    latency = [(float(w), float(v)) for values in probe.get("latency_raw", {}).values() for w, v in values]
+    last_answer = max((w for w, _ in latency), default=float(clock[-1, 0]))
+    reports = []
+    for i, rtf in enumerate(spec.rtfs):
+        t0 = started + (i * spec.window if spec.window else 0.0) + settle
+        t1 = started + (i + 1) * spec.window if spec.window else last_answer
+        t1 = min(t1, last_answer, float(clock[-1, 0]))
+        if t1 <= t0 + 1.0:
+            reports.append({"rtf_requested": rtf, "window_s": max(t1 - t0, 0.0)})
+            continue
+        inside = clock[(clock[:, 0] >= t0) & (clock[:, 0] <= t1)]
+        achieved = None
+        if len(inside) >= 2 and inside[-1, 0] > inside[0, 0]:
+            achieved = float((inside[-1, 1] - inside[0, 1]) / (inside[-1, 0] - inside[0, 0]))
+        cpu = cpu_report(list(sampler.tracked.values()), t0, t1, sampler.machine)
+        reports.append({"rtf_requested": rtf, "rtf_achieved": achieved, "window": [t0, t1], "window_s": t1 - t0,
+                        "sim_s": None if achieved is None else achieved * (t1 - t0),
+                        "latency": latency_stats([v for w, v in latency if t0 <= w <= t1]), "cpu": cpu})
+    return reports
+
+

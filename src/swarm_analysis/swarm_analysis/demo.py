@@ -1,0 +1,49 @@
+"""``./scripts/swarm demo``: scenario 2 with FO-VPPSO through every node, recorded, then its report.
+
+The run is the bring-up launcher's ``run`` (swarm_bringup.launcher); the report is built from
+the recorded bag (swarm_analysis.report). A new demo replaces the previous demo's bag and report.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+from pathlib import Path
+
+from swarm_analysis.report import make_report
+from swarm_bringup import CONFIG_DIR, launcher
+from swarm_bringup.cli_args import positive_float
+from world_sim.scenario import ScenarioError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="swarm demo",
+                                     description="Scenario 2 with FO-VPPSO, recorded, then the report.")
+    parser.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder (default results/demo)")
+    parser.add_argument("--rtf", type=positive_float, default=20.0, help="real-time factor (default 20)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    bag = args.out / "bag"
+    if bag.exists():  # the demo's own output: a new demo replaces it
+        print(f"swarm demo: replacing the previous demo bag and report in {args.out}")
+        shutil.rmtree(bag)
+        shutil.rmtree(args.out / "report", ignore_errors=True)
+    run_args = launcher.build_parser().parse_args(["run", str(CONFIG_DIR / "scenario2.yaml"), "--record", str(args.out),
+                                                   "--rtf", str(args.rtf), "--algorithm", "fovppso"])
+    try:
+        code = launcher.run(run_args)
+    except ScenarioError as error:
+        print(f"swarm: {error}", file=sys.stderr)
+        return 2
+    if bag.exists():
+        report_dir = make_report(bag, args.out / "report")
+        print(f"swarm demo: report in {report_dir}")
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
