@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObstacleSet.msg"
   "msg/FormationStatus.msg"
   "msg/SwarmEvent.msg"
+  "msg/PlannerSync.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs
 )
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from swarm_analysis.report import make_report
 from swarm_bringup import CONFIG_DIR, launcher
-from swarm_bringup.cli_args import positive_float
+from swarm_bringup.cli_args import speed_factor
 from world_sim.scenario import ScenarioError
 
 
@@ -21,7 +21,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="swarm demo",
                                      description="Scenario 2 with FO-VPPSO, recorded, then the report.")
     parser.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder (default results/demo)")
-    parser.add_argument("--rtf", type=positive_float, default=20.0, help="real-time factor (default 20)")
+    parser.add_argument("--rtf", type=speed_factor, default=None, metavar="N|max",
+                        help="speed cap of the lockstep run (default max: as fast as the nodes allow)")
     return parser
 
 
@@ -32,8 +33,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"swarm demo: replacing the previous demo bag and report in {args.out}")
         shutil.rmtree(bag)
         shutil.rmtree(args.out / "report", ignore_errors=True)
+    speed = [] if args.rtf is None else ["--rtf", "max" if args.rtf == 0 else str(args.rtf)]
     run_args = launcher.build_parser().parse_args(["run", str(CONFIG_DIR / "scenario2.yaml"), "--record", str(args.out),
-                                                   "--rtf", str(args.rtf), "--algorithm", "fovppso"])
+                                                   "--algorithm", "fovppso", *speed])
     try:
         code = launcher.run(run_args)
     except ScenarioError as error:

@@ -6,12 +6,19 @@ world_sim:
   ros__parameters:
     dynamics_model: fixed_wing      # fixed_wing (paper §4.1) | double_integrator
     step_size: 0.05                 # s, fixed integration step
-    real_time_factor: 1.0           # simulated s per wall s (the launcher sets it from --rtf)
-    tick_period: 0.02               # wall s between updates and state publications
+    stepping: lockstep              # lockstep (reproducible, fixed control period) | free (wall-clock ticks)
+    control_period: 0.1             # s of simulated time between control instants (lockstep), k x step_size
+    real_time_factor: 0.0           # lockstep: speed cap, 0 = as fast as the nodes allow; free: the speed (> 0)
+    tick_period: 0.02               # wall s between free-mode updates and start-up heartbeats
+    agent_timeout: 2.0              # lockstep: wall s an agent may stay silent before it is not waited for
+    wait_for_planner: true          # lockstep: wait for the planner's answer to every obstacle observation
+    planner_timeout: 10.0           # lockstep: wall s the planner may stay silent before it is not waited for
+    plan_timeout: 120.0             # lockstep: wall s to wait for an announced replan before flying on
     goal_tolerance: 150.0           # m, distance to the goal that counts as arrived
     initial_speed: -1.0             # m/s along start->goal; < 0: the scenario's cruise speed
     wait_for_agents: true           # hold the clock at 0 until the plan and every agent's first command
     command_timeout: 3.0            # simulated s after which a silent agent's last command is dropped
+    odometry_period: 0.5            # simulated s between nav_msgs/Odometry publications (0: every state)
     marker_period: 1.0              # wall s between RViz marker updates
 
 planner:
@@ -28,7 +35,9 @@ planner:
     replan_on_threat: true
     threat_check_period: 2.0        # simulated s
     min_replan_interval: 20.0       # simulated s
-    replan_lead_factor: 1.5
+    stepping: lockstep              # lockstep: threat checks on observations, planning latency simulated
+    replan_latency: 10.0            # lockstep: simulated s from a replan request to the new plan taking effect
+    replan_lead_factor: 1.5         # free stepping: safety factor on the measured planning delay
     safety_margin: 100.0            # m added to d_safe when planning (tracking-error room)
     progress_stride: 5
     # Optimizer settings per algorithm as key=value,... (swarm_planner.optim; "" = its defaults).
@@ -47,3 +56,5 @@ recorder:
 /**/agent:
   ros__parameters:
     use_sim_time: true
+    wait_for_neighbours: true       # command for stamp t once the neighbours' states of t are there
+    sync_timeout: 1.0               # wall s to wait for them (and the plan in force) before commanding anyway

@@ -17,6 +17,11 @@ def positive_float(text: str) -> float:
     return value
 
 
+def speed_factor(text: str) -> float:
+    """A real-time factor: a finite number > 0, or ``max`` (0.0: as fast as the nodes allow)."""
+    return 0.0 if text == "max" else positive_float(text)
+
+
 def integer_at_least(minimum: int):
     """An integer >= minimum."""
 

@@ -23,9 +23,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from swarm_bringup import CONFIG_DIR
-from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int
+from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int, speed_factor
 from swarm_planner.mission import PLANNERS
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
@@ -104,7 +105,14 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="record every swarm topic to DIR/bag (rosbag2, MCAP) and write DIR/summary.json")
     parser.add_argument("--out", metavar="DIR", type=Path,
                         help="where summary.json and logs go (default: the --record DIR or results/run-<name>)")
-    parser.add_argument("--rtf", type=positive_float, default=20.0, help="real-time factor (default 20)")
+    parser.add_argument("--stepping", choices=("lockstep", "free"), default="lockstep",
+                        help="lockstep (default): fixed control period, the world waits for every agent, the "
+                             "outcome does not depend on speed or load; free: wall-clock ticks")
+    parser.add_argument("--rtf", type=speed_factor, default=None, metavar="N|max",
+                        help="lockstep: cap at N x real time, or max (default: as fast as the slowest node); "
+                             "free: the real-time factor (default 20)")
+    parser.add_argument("--control-period", type=positive_float, default=None, metavar="S",
+                        help="lockstep control period in simulated s (default: swarm_params.yaml, 0.1)")
     parser.add_argument("--agents-per-process", type=positive_int, default=1, metavar="K",
                         help="run K agent nodes per process (one executor) for large swarms (default 1)")
     parser.add_argument("--algorithm", choices=PLANNERS, default=None,
@@ -180,16 +188,31 @@ def run(args: argparse.Namespace) -> int:
         return 2
     out = args.out or args.record or Path("results") / f"run-{scenario.name}"
     out.mkdir(parents=True, exist_ok=True)
+    if args.rtf is None:
+        args.rtf = 0.0 if args.stepping == "lockstep" else 20.0
+    if args.stepping == "free" and args.rtf == 0:
+        print("swarm run: --rtf max needs --stepping lockstep (free stepping runs at a set real-time factor)",
+              file=sys.stderr)
+        return 2
+    speed = "max" if args.rtf == 0 else f"{args.rtf:g}"
     env = discovery_environment(args.multi_host)
     print(f"swarm run: scenario {scenario.name} ({scenario.n_uavs} UAVs) on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
-          f"({env['ROS_AUTOMATIC_DISCOVERY_RANGE'].lower()} discovery), real-time factor {args.rtf}")
+          f"({env['ROS_AUTOMATIC_DISCOVERY_RANGE'].lower()} discovery), {args.stepping} stepping, "
+          f"real-time factor {speed}")
     print(f"swarm run: watch with e.g. `ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} ros2 topic echo /uav0/state`")
     processes = SwarmProcesses(out / "logs", env)
     common = ["--params-file", str(args.params), "-p", f"scenario:={args.scenario.resolve()}"]
-    world = [*common, "-p", f"real_time_factor:={args.rtf}", *overrides.get("world_sim", [])]
+    stepping = ["-p", f"stepping:={args.stepping}"]
+    timeout = args.timeout or default_timeout(scenario)
+    world = [*common, *stepping, "-p", f"real_time_factor:={args.rtf}", "-p", f"end_time:={timeout}"]
+    if args.record:  # the bag holds the run from its first instant
+        world += ["-p", "start_after_subscribers:=[recorder]"]
+    if args.control_period is not None:
+        world += ["-p", f"control_period:={args.control_period}"]
     if args.model:
         world += ["-p", f"dynamics_model:={args.model}"]
-    planner = [*common, *overrides.get("planner", [])]
+    world += overrides.get("world_sim", [])
+    planner = [*common, *stepping, *overrides.get("planner", [])]
     if args.algorithm:
         planner += ["-p", f"algorithm:={args.algorithm}"]
     if args.seed is not None:
@@ -219,7 +242,7 @@ def run(args: argparse.Namespace) -> int:
             else:
                 processes.start(f"agents{group[0]}-{group[-1]}", "uav_agent.agent_node",
                                 agent, extra=["--group", ",".join(map(str, group))])
-        outcome = monitor_run(scenario, processes, timeout=args.timeout or default_timeout(scenario),
+        outcome = monitor_run(scenario, processes, timeout=timeout,
                               real_time_factor=args.rtf, interrupted=interrupted,
                               startup_timeout=args.startup_timeout)
     finally:
@@ -229,7 +252,9 @@ def run(args: argparse.Namespace) -> int:
     wall = time.monotonic() - began
     summary = outcome.summary
     summary.update({"scenario": str(args.scenario), "ros_domain_id": env["ROS_DOMAIN_ID"],
-                    "agents_per_process": args.agents_per_process, "requested_real_time_factor": args.rtf,
+                    "agents_per_process": args.agents_per_process, "requested_real_time_factor": speed,
+                    "stepping": args.stepping, "control_period_s": control_period(args) if args.stepping == "lockstep"
+                    else None,
                     "stop_reason": outcome.reason, "process_exit_codes": codes,
                     "launcher_wall_time_s": wall,
                     "bag": str((args.record / "bag").resolve()) if args.record else None})
@@ -243,6 +268,14 @@ def run(args: argparse.Namespace) -> int:
         return 130
     ok = summary.get("all_goals_reached") and not any(summary.get("collided", {}).values()) and not outcome.crashed
     return 0 if ok else 1
+
+
+def control_period(args: argparse.Namespace) -> float:
+    """The lockstep control period of a run: --control-period, else the parameter file's world_sim value."""
+    if args.control_period is not None:
+        return args.control_period
+    params = yaml.safe_load(args.params.read_text()) or {}
+    return float(params.get("world_sim", {}).get("ros__parameters", {}).get("control_period", 0.1))
 
 
 def print_summary(summary: dict) -> None:
@@ -262,7 +295,9 @@ def print_summary(summary: dict) -> None:
     print(f"  formation RMS error    {fmt(summary.get('formation_rms_error_m'), ' m')}")
     print(f"  replans                {summary.get('replans')}")
     print(f"  sim / wall time        {fmt(summary.get('sim_time_s'), ' s')} / {fmt(summary.get('wall_time_s'), ' s')}"
-          f"  (real-time factor {fmt(summary.get('real_time_factor'))})")
+          f"  (real-time factor {fmt(summary.get('real_time_factor'))} of {summary.get('requested_real_time_factor')})")
+    period = summary.get("control_period_s")
+    print(f"  stepping               {summary.get('stepping')}" + (f", control period {period:g} s" if period else ""))
 
 
 def main(argv: list[str] | None = None) -> int:

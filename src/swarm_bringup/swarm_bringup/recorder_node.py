@@ -18,6 +18,7 @@ import rclpy
 from ament_index_python.packages import get_package_share_directory
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -65,7 +66,9 @@ class RecorderNode(Node):
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
-        self.create_timer(float(self.get_parameter("discovery_period").value), self._discover)
+        # discovery is a wall-time matter: the simulated clock is held at 0 until the recorder is subscribed
+        self.create_timer(float(self.get_parameter("discovery_period").value), self._discover,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {output}")
 
     def _qos_for(self, topic: str) -> QoSProfile:

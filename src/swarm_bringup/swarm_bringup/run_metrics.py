@@ -62,13 +62,14 @@ class TraceBuilder:
                 return modes
         return None
 
-    def build(self, wall_time: float = float("nan")) -> RunTrace:
-        """Rows where every UAV was seen, in time order (incomplete rows are dropped)."""
-        times = np.array(sorted(self.rows))
+    def build(self, wall_time: float = float("nan"), until: float = np.inf) -> RunTrace:
+        """Rows up to ``until`` where every UAV was seen, in time order (incomplete rows are dropped);
+        formation samples in (time, value) order, whatever order they arrived in."""
+        times = np.array(sorted(t for t in self.rows if t <= until))
         complete = [t for t in times if not np.isnan(self.rows[t][0]).any()]
         positions = np.array([self.rows[t][0] for t in complete]).reshape(-1, len(self.index), 3)
         modes = np.array([self.rows[t][1] for t in complete], dtype=np.uint8).reshape(-1, len(self.index))
-        formation = np.array(self.formation).reshape(-1, 2)
+        formation = np.array(sorted(sample for sample in self.formation if sample[0] <= until)).reshape(-1, 2)
         return RunTrace(np.array(complete), positions, modes, formation[:, 1], formation[:, 0],
                         tuple(self.plan_ids), wall_time)
 

@@ -2,7 +2,9 @@
 
 A run is over when every UAV has arrived or collided, when the simulated time passes the
 timeout, when a process died, or when the launcher got SIGINT/SIGTERM. The collected states are
-turned into the run's metrics by swarm_bringup.run_metrics.
+turned into the run's metrics by swarm_bringup.run_metrics. The monitor subscribes reliably
+(every state and formation status of the run, so that the metrics of a lockstep run are the same
+every time) and takes every ready message between its checks of the run (every 0.1 s of wall time).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -23,6 +26,7 @@ from world_sim.scenario import Scenario
 from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED
 
 STARTUP_TIMEOUT = 120.0  # wall s for the first plan and first simulated second
+DRAIN_TIME = 0.5  # wall s to take the last states and statuses after the run is over
 
 
 @dataclass
@@ -40,9 +44,9 @@ class RunMonitor(Node):
         self.trace = TraceBuilder([int(i) for i in scenario.uav_ids])
         self.sim_time = 0.0
         for uav_id in scenario.uav_ids:
-            self.create_subscription(UavState, topics.uav_state(int(uav_id)), self._on_state, topics.TELEMETRY_QOS)
+            self.create_subscription(UavState, topics.uav_state(int(uav_id)), self._on_state, topics.CONTROL_QOS)
             self.create_subscription(FormationStatus, topics.uav_formation_status(int(uav_id)), self._on_formation,
-                                     topics.TELEMETRY_QOS)
+                                     topics.CONTROL_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
 
     def _on_state(self, msg: UavState) -> None:
@@ -58,19 +62,32 @@ class RunMonitor(Node):
         self.trace.add_plan(msg.plan_id)
 
 
+def _drain(executor: SingleThreadedExecutor) -> None:
+    """Take the run's last states and formation statuses (DRAIN_TIME of wall time)."""
+    drained = time.monotonic() + DRAIN_TIME
+    while time.monotonic() < drained:
+        executor.spin_once(timeout_sec=0.05)
+
+
 def monitor_run(scenario: Scenario, processes, *, timeout: float, real_time_factor: float,
                 interrupted: dict, startup_timeout: float = STARTUP_TIMEOUT) -> RunOutcome:
     """Spin the monitor until the run is over; return its metrics and why it stopped."""
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # the launcher handles SIGINT/SIGTERM
     node = RunMonitor(scenario)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     began = time.monotonic()
     started_at: float | None = None
     reason = "timeout"
     crashed: list = []
-    wall_limit = startup_timeout + 3.0 * timeout / real_time_factor
+    wall_limit = startup_timeout + 3.0 * timeout / (real_time_factor if real_time_factor > 0 else 1.0)
+    next_check = 0.0
     try:
         while True:
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() < next_check:
+                continue
+            next_check = time.monotonic() + 0.1
             if interrupted["signal"] is not None:
                 reason = "interrupted"
                 break
@@ -83,19 +100,20 @@ def monitor_run(scenario: Scenario, processes, *, timeout: float, real_time_fact
             modes = node.trace.latest_modes()
             if modes is not None and np.all((modes == MODE_ARRIVED) | (modes == MODE_COLLIDED)):
                 reason = "all UAVs arrived" if np.all(modes == MODE_ARRIVED) else "all UAVs done (collisions)"
-                for _ in range(5):  # let the final formation status and states arrive
-                    rclpy.spin_once(node, timeout_sec=0.05)
+                _drain(executor)
                 break
-            if node.sim_time > timeout:
+            if node.sim_time >= timeout:  # (the world stops there: end_time)
                 reason = "simulated-time timeout"
+                _drain(executor)
                 break
             if time.monotonic() - began > wall_limit or (started_at is None
                                                           and time.monotonic() - began > startup_timeout):
                 reason = "wall-time timeout" if started_at else "start-up timeout (no plan or clock)"
                 break
         wall = time.monotonic() - (started_at or began)
-        summary = run_metrics(node.trace.build(wall_time=wall), scenario)
+        summary = run_metrics(node.trace.build(wall_time=wall, until=timeout), scenario)
     finally:
+        executor.remove_node(node)
         node.destroy_node()
         rclpy.try_shutdown()
     return RunOutcome(summary, reason, crashed)

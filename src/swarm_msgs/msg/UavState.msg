@@ -1,4 +1,4 @@
-# State of one UAV, published by world_sim on /uavN/state (best-effort telemetry).
+# State of one UAV, published by world_sim on /uavN/state (reliable: the lockstep control loop).
 # Frame: "world", ENU (x east, y north, z up), SI units.
 
 uint8 MODE_IDLE=0        # on the ground / not yet commanded
@@ -15,3 +15,4 @@ float64 heading                   # chi, rad, from +x towards +y
 float64 flight_path_angle         # gamma, rad, positive climbing
 float64 airspeed                  # V, m/s (no wind: equals ground speed)
 uint8 mode                        # one of MODE_*
+int32 plan_id                     # the swarm plan in force at this stamp (-1: none yet)

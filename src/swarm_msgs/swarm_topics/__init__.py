@@ -1,10 +1,14 @@
 """Every topic and service name of the swarm, and the QoS each one uses, defined once; plus the
 two process conventions every node follows (publish counts, bounded teardown).
 
-Telemetry (states, odometry, commands, status, obstacles) is best-effort with a small depth:
-a late sample is worth less than the next one. Plans and events are reliable; plans (and the
-planner's progress history) are also transient-local so that a late-joining node (a recorder,
-RViz) receives the current plan and how it was found.
+The control loop (UAV states, commands, formation status, obstacle observations, the planner's
+lockstep answers) is reliable with a deep keep-last history: in lockstep the world waits for
+answers to every state it publishes, so a lost sample would stall it or change the run, and the
+monitor and recorder must see every sample. Reliable writers still serve best-effort readers
+(`ros2 topic echo`, RViz). Pure visualization telemetry (odometry, markers' companions) is
+best-effort with a small depth: a late sample is worth less than the next one. Plans and events
+are reliable; plans (and the planner's progress history) are also transient-local so that a
+late-joining node (a recorder, RViz) receives the current plan and how it was found.
 """
 
 import json
@@ -23,6 +27,12 @@ TELEMETRY_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=5,
     reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+CONTROL_QOS = QoSProfile(  # states, commands, formation status, obstacle observations, planner sync
+    history=HistoryPolicy.KEEP_LAST,
+    depth=200,
+    reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
 PLAN_QOS = QoSProfile(
@@ -53,6 +63,7 @@ CLOCK_QOS = QoSProfile(
 CLOCK = "/clock"
 PLAN = "/swarm/plan"
 PLANNER_PROGRESS = "/swarm/planner_progress"
+PLANNER_SYNC = "/swarm/planner_sync"  # swarm_msgs/PlannerSync: the planner's answers to obstacle observations
 REPLAN_SERVICE = "/swarm/replan"
 OBSTACLES = "/world/obstacles"
 SCENARIO = "/world/scenario"  # std_msgs/String: the scenario YAML text (transient-local), so bags are self-contained

@@ -5,10 +5,16 @@ or when asked on /swarm/replan (std_srvs/Trigger).
 Planning runs in a worker thread so that states, obstacles and service calls keep being served.
 A threat replans only the threatened UAVs; the others keep their paths, which the replanned ones
 avoid like higher-priority UAVs. A replan departs from where the current plan puts each replanned
-UAV at the departure time t0 = now + the expected planning delay in simulated time (measured
-sim/wall rate x the expected planning wall time x ``replan_lead_factor``, at most half the time
-left until the predicted violation, clamped to [5, 120] s);
-the agents re-anchor on the new path from their actual position.
+UAV at the departure time t0; the agents re-anchor on the new path from their actual position.
+
+``stepping: lockstep`` (default): nothing depends on wall time. Threat checks run on the obstacle
+observations (every ``threat_check_period`` of their stamps), each observation is answered on
+/swarm/planner_sync, and a replan requested at observation t_r departs at
+t0 = t_r + ``replan_latency`` (simulated s; at most half the time left until the predicted
+violation, at least 5 s): it is announced in the answer, stamped t0, and the world does not fly
+past t0 before it is out. ``stepping: free``: checks run on the state stream and t0 = now + the
+expected planning delay in simulated time (measured sim/wall rate x the expected planning wall
+time x ``replan_lead_factor``, at most half the time left until the violation, within [5, 120] s).
 """
 
 from __future__ import annotations
@@ -23,12 +29,12 @@ import numpy as np
 import rclpy
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 import swarm_topics as topics
-from swarm_msgs.msg import ObstacleSet, PlannerProgress, UavState
+from swarm_msgs.msg import ObstacleSet, PlannerProgress, PlannerSync, UavState
 from swarm_msgs.msg import SwarmPlan as SwarmPlanMsg
 from swarm_planner.mission import (
     DEFAULT_ITERATIONS,
@@ -41,7 +47,7 @@ from swarm_planner.mission import (
 from swarm_planner.optim import METHODS, parse_options
 from swarm_planner.plan_messages import plan_to_msg
 from swarm_planner.threat import threatened_uavs
-from world_sim.messages import seconds_of
+from world_sim.messages import seconds_of, time_msg
 from world_sim.obstacles import DynamicObstacles
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
@@ -79,7 +85,11 @@ class PlannerNode(Node):
         self.declare_parameter("min_replan_interval", 20.0, ParameterDescriptor(
             description="Simulated seconds between two threat-triggered replans (>= 0)"))
         self.declare_parameter("replan_lead_factor", 1.5, ParameterDescriptor(
-            description="Safety factor on the expected planning delay when replanning (>= 1)"))
+            description="Free stepping: safety factor on the expected planning delay when replanning (>= 1)"))
+        self.declare_parameter("stepping", "lockstep", ParameterDescriptor(
+            description="lockstep (answers the world's observations, no wall-time input) | free", read_only=True))
+        self.declare_parameter("replan_latency", 10.0, ParameterDescriptor(
+            description="Lockstep: simulated seconds from a replan request to the new plan taking effect (> 0)"))
         self.declare_parameter("safety_margin", 100.0, ParameterDescriptor(
             description="Added to the UAV and obstacle safety distances when planning, m (>= 0): room for "
                         "tracking errors, so that flown paths keep the scenario's d_safe", read_only=True))
@@ -93,6 +103,10 @@ class PlannerNode(Node):
                 description=f"Settings of the {method} optimizer as key=value,... (swarm_planner.optim)"))
             parse_options(method, self.get_parameter(f"{method}_options").value)  # a bad file value stops here
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.lockstep = self.get_parameter("stepping").value == "lockstep"
+        if self.get_parameter("stepping").value not in ("lockstep", "free"):
+            raise ValueError("parameter stepping: must be lockstep or free, got "
+                             f"{self.get_parameter('stepping').value!r}")
 
         self.scenario = load_scenario(self.get_parameter("scenario").value)
         margin = float(self.get_parameter("safety_margin").value)
@@ -117,14 +131,25 @@ class PlannerNode(Node):
         self._jobs_ready = threading.Condition()
         self._busy = False
         self._stopping = False
+        self._sync_lock = threading.Lock()
+        self.pending: tuple[int, float] | None = None  # lockstep: (plan_id, departure t0) being computed
+        self.published_plan_id = -1
+        self.last_observation = -math.inf
+        self.replan_requested = False
+        if self.lockstep:  # the first check after the start, whenever the plan was ready
+            self.next_threat_check = float(self._param("threat_check_period"))
 
         self.published = topics.PublishCounts()
         self.plan_pub = self.create_publisher(SwarmPlanMsg, topics.PLAN, topics.PLAN_QOS)
         self.path_pubs = {i: self.create_publisher(Path, topics.uav_path(i), topics.PLAN_QOS) for i in self.ids}
         self.progress_pub = self.create_publisher(PlannerProgress, topics.PLANNER_PROGRESS, topics.PROGRESS_QOS)
-        for uav_id in self.ids:
+        self.sync_pub = self.create_publisher(PlannerSync, topics.PLANNER_SYNC, topics.CONTROL_QOS)
+        # best effort: the states only guard free-mode replans and detect a mid-run restart (dropped in
+        # lockstep once the first plan is out: they would cost a callback per UAV and control instant)
+        self.state_subscriptions = [
             self.create_subscription(UavState, topics.uav_state(uav_id), self._on_state, topics.TELEMETRY_QOS)
-        self.create_subscription(ObstacleSet, topics.OBSTACLES, self._on_obstacles, topics.TELEMETRY_QOS)
+            for uav_id in self.ids]
+        self.create_subscription(ObstacleSet, topics.OBSTACLES, self._on_obstacles, topics.CONTROL_QOS)
         self.create_service(Trigger, topics.REPLAN_SERVICE, self._on_replan_request)
         self.worker = threading.Thread(target=self._work, name="planner-worker", daemon=True)
         self.worker.start()
@@ -144,6 +169,7 @@ class PlannerNode(Node):
             "threat_check_period": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v > 0,
             "min_replan_interval": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v >= 0,
             "replan_lead_factor": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v >= 1,
+            "replan_latency": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v > 0,
             "progress_stride": lambda v: isinstance(v, int) and v >= 1,
         }
         for param in params:
@@ -176,34 +202,71 @@ class PlannerNode(Node):
             sim0, wall0 = self._rate_probe
             self.sim_rate = max((now_sim - sim0) / (now_wall - wall0), 1e-3)
             self._rate_probe = (now_sim, now_wall)
-        if msg.uav_id == self.ids[0] and now_sim >= self.next_threat_check:
+        if not self.lockstep and msg.uav_id == self.ids[0] and now_sim >= self.next_threat_check:
             self.next_threat_check = now_sim + float(self._param("threat_check_period"))
             self._check_threat(now_sim)
 
     def _on_obstacles(self, msg: ObstacleSet) -> None:
-        if not msg.dynamic_obstacles:
-            return
         stamp = seconds_of(msg.header.stamp)
         obstacles = msg.dynamic_obstacles
         radii = np.array([o.radius for o in obstacles])
-        positions = np.array([[o.position.x, o.position.y] for o in obstacles])
-        velocities = np.array([[o.velocity.x, o.velocity.y] for o in obstacles])
+        positions = np.array([[o.position.x, o.position.y] for o in obstacles]).reshape(-1, 2)
+        velocities = np.array([[o.velocity.x, o.velocity.y] for o in obstacles]).reshape(-1, 2)
         if not (np.all(np.isfinite(positions)) and np.all(np.isfinite(velocities)) and np.all(radii > 0)):
             self.get_logger().warn("dropped a malformed obstacle message", throttle_duration_sec=5.0)
-            return
-        self.observed_obstacles = DynamicObstacles.from_observation(positions, velocities, radii, stamp)
+        elif obstacles:
+            self.observed_obstacles = DynamicObstacles.from_observation(positions, velocities, radii, stamp)
+        if self.lockstep:
+            self._answer_observation(msg, stamp)
+            if self.current_plan is not None and self.state_subscriptions:
+                for subscription in self.state_subscriptions:
+                    self.destroy_subscription(subscription)
+                self.state_subscriptions = []
+
+    def _answer_observation(self, msg: ObstacleSet, stamp: float) -> None:
+        """Lockstep: threat check at this observation (if one is due) and the answer to the world."""
+        if stamp > self.last_observation:  # (the start-up heartbeat repeats t = 0, where nothing is checked)
+            self.last_observation = stamp
+            if stamp >= self.next_threat_check and self.current_plan is not None:
+                self.next_threat_check = stamp + float(self._param("threat_check_period"))
+                self._check_threat(stamp)
+            if self.replan_requested and self.pending is None and self.current_plan is not None:
+                self.replan_requested = False
+                self._announce("service", None, stamp, math.inf)
+        self._publish_sync(msg.header.stamp)
+
+    def _publish_sync(self, stamp) -> None:
+        with self._sync_lock:
+            sync = PlannerSync(plan_id=max(self.published_plan_id, 0), replan_pending=self.pending is not None)
+            if self.pending is not None:
+                sync.pending_plan_id, departure = self.pending
+                sync.effective_time = time_msg(departure)
+            sync.header.stamp = stamp
+            self.sync_pub.publish(sync)
+
+    def _announce(self, reason: str, uav_ids: list[int] | None, now: float, threat_time: float) -> None:
+        """Lockstep: decide a replan now, departing at now + replan_latency (see the module docstring)."""
+        lead = min(float(self._param("replan_latency")), 0.5 * (threat_time - now))
+        departure = now + max(lead, MIN_REPLAN_LEAD)
+        with self._sync_lock:
+            self.pending = (self.published_plan_id + 1, departure)
+        self._submit(reason, uav_ids, departure, self.observed_obstacles)
 
     def _on_replan_request(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if self.current_plan is None and self._busy:
             response.success, response.message = False, "the initial plan is still being computed"
             return response
-        self._submit("service", None)
+        if self.lockstep:  # decided at the next obstacle observation, so that the run stays reproducible
+            self.replan_requested = True
+        else:
+            self._submit("service", None)
         response.success = True
         response.message = f"replan queued (next plan_id {self.plan_id + (0 if self.current_plan is None else 1)})"
         return response
 
     def _check_threat(self, now: float) -> None:
-        if (self.current_plan is None or self._busy or self.observed_obstacles is None
+        busy = self.pending is not None if self.lockstep else self._busy
+        if (self.current_plan is None or busy or self.observed_obstacles is None
                 or not self._param("replan_on_threat")
                 or now - self.last_threat_replan < float(self._param("min_replan_interval"))):
             return
@@ -213,13 +276,18 @@ class PlannerNode(Node):
             self.threat_time = threat_time
             self.get_logger().info(f"t={now:.1f} s: moving obstacle threatens UAVs {threatened} from "
                                    f"t={threat_time:.1f} s, replanning them")
-            self._submit("threat", threatened)
+            if self.lockstep:
+                self._announce("threat", threatened, now, threat_time)
+            else:
+                self._submit("threat", threatened)
 
     # planning
-    def _submit(self, reason: str, uav_ids: list[int] | None = None) -> None:
-        """Queue a (re)plan of ``uav_ids`` (None: every UAV); pending jobs are merged."""
+    def _submit(self, reason: str, uav_ids: list[int] | None = None, departure: float | None = None,
+                obstacles: DynamicObstacles | None = None) -> None:
+        """Queue a (re)plan of ``uav_ids`` (None: every UAV); pending jobs are merged. Lockstep replans
+        carry their departure time and the observation they were decided on."""
         with self._jobs_ready:
-            self._jobs.append((reason, uav_ids))
+            self._jobs.append((reason, uav_ids, departure, obstacles))
             self._jobs_ready.notify()
 
     def _work(self) -> None:
@@ -229,17 +297,21 @@ class PlannerNode(Node):
                     self._jobs_ready.wait()
                 if self._stopping:
                     return
-                reason = self._jobs[0][0]
-                subsets = [ids for _, ids in self._jobs]
+                reason, _, departure, obstacles = self._jobs[-1]
+                subsets = [job[1] for job in self._jobs]
                 uav_ids = None if any(ids is None for ids in subsets) else sorted({i for ids in subsets for i in ids})
                 self._jobs.clear()
                 self._busy = True
             try:
-                self._plan(reason, uav_ids)
+                self._plan(reason, uav_ids, departure, obstacles)
             except Exception as error:  # a failed plan must not kill the node: report and keep the old plan
                 self.get_logger().error(f"planning ({reason}) failed: {error!r}")
             finally:
                 self._busy = False
+                if self.pending is not None and self.pending[0] > self.published_plan_id:
+                    with self._sync_lock:  # announced but not delivered: tell the world not to wait
+                        self.pending = None
+                    self._publish_sync(time_msg(self.last_observation))
 
     def _replan_start(self, replanned: list[int]) -> float | None:
         """Departure time of a replan: now + the expected planning delay in simulated time, or None
@@ -280,7 +352,8 @@ class PlannerNode(Node):
                            goals=self.scenario.goals[flying])
         return scenario, starts, start_time, parked, [self.ids[k] for k in flying]
 
-    def _plan(self, reason: str, uav_ids: list[int] | None) -> None:
+    def _plan(self, reason: str, uav_ids: list[int] | None, departure: float | None = None,
+              observed: DynamicObstacles | None = None) -> None:
         """Plan every UAV (first plan) or re-plan ``uav_ids`` (None: all) from where the current plan
         puts them at the replan's departure time, avoiding the others' current paths. A planner
         started while the UAVs are airborne plans all of them from their current states."""
@@ -297,7 +370,7 @@ class PlannerNode(Node):
             reason = "takeover"
             self.get_logger().info(f"UAVs already airborne: planning {replanned} from their current states")
         elif previous is not None:
-            start_time = self._replan_start(replanned)
+            start_time = departure if departure is not None else self._replan_start(replanned)
             if start_time is None:
                 self.get_logger().warn(f"replan ({reason}) skipped: no recent state of every UAV")
                 return
@@ -339,7 +412,7 @@ class PlannerNode(Node):
                           n_particles=int(self._param("n_particles")), max_iter=iterations,
                           starts=starts, start_time=start_time, others=others,
                           attempts=int(self._param("replan_attempts" if replanning else "attempts")),
-                          dynamic_obstacles=self.observed_obstacles if replanning else None,
+                          dynamic_obstacles=(observed or self.observed_obstacles) if replanning else None,
                           initial_paths=current_paths, progress=progress, options=None if algorithm not in METHODS else
                           parse_options(algorithm, self._param(f"{algorithm}_options")))
         wall = time.monotonic() - began
@@ -350,11 +423,15 @@ class PlannerNode(Node):
             plan = replace(previous, uavs=tuple(fresh.get(uav.uav_id, uav) for uav in previous.uavs),
                            start_time=start_time, wall_time=wall, method=algorithm)
         self.threat_time = math.inf
-        msg = plan_to_msg(plan, self.plan_id, self.get_clock().now().to_msg())
+        stamp = time_msg(start_time) if self.lockstep else self.get_clock().now().to_msg()
+        msg = plan_to_msg(plan, self.plan_id, stamp)
         self.current_plan, self.current_msg = plan, msg
         for uav_id, path in zip(msg.uav_ids, msg.paths, strict=True):
             self.published.publish(self.path_pubs[uav_id], path)
         self.published.publish(self.plan_pub, msg)
+        with self._sync_lock:
+            self.published_plan_id = self.plan_id
+            self.pending = None
         feasible = sum(cost.feasible for cost in msg.costs)
         self.get_logger().info(
             f"plan {self.plan_id} ({reason}, {algorithm}, UAVs {replanned}): fitness {msg.total_fitness:.3f}, "
@@ -371,7 +448,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = PlannerNode()
-        executor = MultiThreadedExecutor(num_threads=2)
+        executor = SingleThreadedExecutor()  # planning has its own worker thread
         executor.add_node(node)
         executor.spin()
     except (ScenarioError, ValueError) as error:

@@ -15,7 +15,10 @@ more than ``future_tolerance`` ahead of the agent's clock (``stale``), and messa
 purpose by the loss injection (``injected_loss``); paths with no poses, non-finite or
 non-increasing times are rejected (``plans_rejected``). Degraded links are emulated on receive,
 seeded: each neighbour message is lost with ``loss_probability`` and otherwise released to the
-history only ``extra_delay`` (+ uniform jitter in [0, ``delay_jitter``]) after its stamp.
+history only ``extra_delay`` (+ uniform jitter in [0, ``delay_jitter``]) after its stamp. The
+random draws are a hash of (seed, own id, sender, stamp, draw) rather than a sequential stream,
+so a message's fate does not depend on the order in which messages happened to arrive (lockstep
+runs are reproducible whatever the transport's interleaving of the neighbours' topics).
 """
 
 from __future__ import annotations
@@ -32,6 +35,23 @@ from uav_agent.leader_follower import TimedPath, agent_formation_accel
 
 DROP_REASONS = ("invalid", "unknown_id", "stale", "injected_loss", "plans_rejected")
 MODE_FLYING = 1  # swarm_msgs/UavState.MODE_FLYING: the UAV follows its agent's commands
+_MASK64 = (1 << 64) - 1
+DRAW_LOSS, DRAW_JITTER = 0, 1
+
+
+def _splitmix64(value: int) -> int:
+    value = (value + 0x9E3779B97F4A7C15) & _MASK64
+    value = ((value ^ (value >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    value = ((value ^ (value >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return value ^ (value >> 31)
+
+
+def message_uniform(seed: int, receiver: int, sender: int, stamp: float, draw: int) -> float:
+    """A uniform number in [0, 1) determined by one message's identity (SplitMix64 hash chain)."""
+    state = 0
+    for part in (seed, receiver, sender, round(stamp * 1e9), draw):
+        state = _splitmix64(state ^ (int(part) & _MASK64))
+    return (state >> 11) * 2.0**-53
 
 
 @dataclass(frozen=True)
@@ -81,7 +101,7 @@ class FormationAgent:
         self.uav_id = int(uav_id)
         self.config = config
         self.link = link
-        self.rng = np.random.default_rng([seed, uav_id])
+        self.seed = int(seed)
         self.is_leader = config.leader == uav_id
         self.neighbour_ids = [int(n) for n in config.graph.neighbours(uav_id)] if not self.is_leader else []
         self.weights = {n: float(config.graph.adjacency[uav_id, n]) for n in self.neighbour_ids}
@@ -151,12 +171,14 @@ class FormationAgent:
             reason = "unknown_id"
         elif stamp > now + self.link.future_tolerance or now - stamp > self.link.max_message_age:
             reason = "stale"
-        elif self.link.loss_probability > 0 and self.rng.random() < self.link.loss_probability:
+        elif self.link.loss_probability > 0 and \
+                message_uniform(self.seed, self.uav_id, sender, stamp, DRAW_LOSS) < self.link.loss_probability:
             reason = "injected_loss"
         if reason is not None:
             self.dropped[reason] += 1
             return reason
-        jitter = self.rng.uniform(0.0, self.link.delay_jitter) if self.link.delay_jitter > 0 else 0.0
+        jitter = self.link.delay_jitter * message_uniform(self.seed, self.uav_id, sender, stamp, DRAW_JITTER) \
+            if self.link.delay_jitter > 0 else 0.0
         release = stamp + self.link.extra_delay + jitter
         self.pending.append((release, sender, stamp, np.array(position, float), np.array(velocity, float), mode))
         return None

@@ -16,6 +16,11 @@ def time_msg(seconds: float) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
+def nanoseconds_of(stamp: Time) -> int:
+    """Integer nanoseconds of a builtin_interfaces/Time (exact, for comparing stamps)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def seconds_of(stamp: Time) -> float:
     """Seconds of a builtin_interfaces/Time."""
     return stamp.sec + stamp.nanosec * 1e-9

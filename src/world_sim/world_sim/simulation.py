@@ -106,11 +106,16 @@ class WorldSimulation:
 
     def set_command(self, uav_index: int, acceleration: NDArray) -> None:
         """Zero-order-hold acceleration command (m/s^2) for one UAV."""
-        if self.modes[uav_index] in (MODE_ARRIVED, MODE_COLLIDED):
-            return
-        self.commands[uav_index] = acceleration
-        self.command_times[uav_index] = self.time
-        self.modes[uav_index] = MODE_FLYING
+        mask = np.zeros(self.scenario.n_uavs, dtype=bool)
+        mask[uav_index] = True
+        self.set_commands(mask, np.broadcast_to(acceleration, (self.scenario.n_uavs, 3)))
+
+    def set_commands(self, which: NDArray[np.bool_], accelerations: NDArray) -> None:
+        """Zero-order-hold acceleration commands (m/s^2, (n, 3)) for the UAVs in ``which`` (n,)."""
+        which = which & (self.modes != MODE_ARRIVED) & (self.modes != MODE_COLLIDED)
+        self.commands[which] = accelerations[which]
+        self.command_times[which] = self.time
+        self.modes[which] = MODE_FLYING
 
     def _expire_commands(self) -> None:
         """Commands older than command_timeout are dropped: the UAV flies on unaccelerated (HOLDING)."""

@@ -2,15 +2,31 @@
 events and RViz markers; takes acceleration commands from the agents.
 
 The simulated clock stays at 0 until the plan is on /swarm/plan and every UAV's agent has sent
-a command (``wait_for_agents``), so runs start the same way however long start-up takes. The
-update timer runs on the steady wall clock; each tick advances real_time_factor x tick_period of
-simulated time in fixed steps of step_size.
+a command (``wait_for_agents``), so runs start the same way however long start-up takes; until
+then the states of t = 0 are republished every ``tick_period`` (a heartbeat for late joiners).
+
+Two stepping modes (``stepping``):
+
+* ``lockstep`` (default): a fixed control period in simulated time (``control_period``, a whole
+  multiple of the integration step ``step_size``). The states of control instant t_k go out, and
+  the world advances to t_{k+1} only when world_sim.lockstep.LockstepGate lets it (a command
+  stamped t_k from every flying agent that is not silent, the planner's answer to an obstacle
+  observation of t_k, a pending replan's plan). ``real_time_factor`` caps the speed (0: as fast
+  as the slowest node allows). The run's outcome does not depend on speed or machine load.
+* ``free``: the update timer runs on the steady wall clock; each tick (``tick_period`` wall s)
+  advances real_time_factor x tick_period of simulated time and publishes the states once, so
+  the control period in simulated time is real_time_factor x tick_period and grows when the
+  machine is loaded. Kept for interactive use with foreign nodes that do not answer every state.
+
+Every state carries the plan in force (``plan_id``): in lockstep a plan takes effect at the first
+control instant at or after its stamp (the planner stamps a replan with its effective time).
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -27,14 +43,16 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 import swarm_topics as topics
-from swarm_msgs.msg import ObstacleSet, SwarmEvent, SwarmPlan, UavState
+from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmEvent, SwarmPlan, UavState
 from world_sim import markers
 from world_sim.dynamics import FixedWingParams, make_model
-from world_sim.messages import dynamic_obstacle_msgs, static_obstacle_msgs, time_msg
+from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
+from world_sim.messages import dynamic_obstacle_msgs, nanoseconds_of, static_obstacle_msgs, time_msg
 from world_sim.scenario import ScenarioError, load_scenario
-from world_sim.simulation import KIND_UAV, SafetyEvent, WorldSimulation
+from world_sim.simulation import KIND_UAV, MODE_ARRIVED, MODE_COLLIDED, SafetyEvent, WorldSimulation
 
 MODELS = ("fixed_wing", "double_integrator")
+STEPPING = ("lockstep", "free")
 
 
 class WorldNode(Node):
@@ -52,10 +70,24 @@ class WorldNode(Node):
             description="Fixed-wing sink-rate limit lambda_min, m/s (< 0)", read_only=True))
         self.declare_parameter("step_size", 0.05, ParameterDescriptor(
             description="Integration step, simulated seconds (> 0)", read_only=True))
+        self.declare_parameter("stepping", "lockstep", ParameterDescriptor(
+            description="lockstep (fixed control period, waits for every agent) | free (wall-clock ticks)",
+            read_only=True))
+        self.declare_parameter("control_period", 0.1, ParameterDescriptor(
+            description="Lockstep: simulated seconds between control instants, a multiple of step_size (> 0)",
+            read_only=True))
         self.declare_parameter("real_time_factor", 1.0, ParameterDescriptor(
-            description="Simulated seconds per wall second (> 0)"))
+            description="Simulated seconds per wall second: free mode's speed (> 0), lockstep's cap (0: none)"))
         self.declare_parameter("tick_period", 0.02, ParameterDescriptor(
-            description="Wall seconds between updates/publications (> 0)", read_only=True))
+            description="Wall seconds between free-mode updates and start-up heartbeats (> 0)", read_only=True))
+        self.declare_parameter("agent_timeout", 2.0, ParameterDescriptor(
+            description="Lockstep: wall seconds without a command before an agent is not waited for (> 0)"))
+        self.declare_parameter("wait_for_planner", True, ParameterDescriptor(
+            description="Lockstep: wait for the planner's answer to each obstacle observation", read_only=True))
+        self.declare_parameter("planner_timeout", 10.0, ParameterDescriptor(
+            description="Lockstep: wall seconds without a planner answer before it is not waited for (> 0)"))
+        self.declare_parameter("plan_timeout", 120.0, ParameterDescriptor(
+            description="Lockstep: wall seconds to wait for an announced replan before flying on (> 0)"))
         self.declare_parameter("goal_tolerance", 150.0, ParameterDescriptor(
             description="Distance to the goal counted as arrived, m (> 0)", read_only=True))
         self.declare_parameter("initial_speed", -1.0, ParameterDescriptor(
@@ -70,6 +102,15 @@ class WorldNode(Node):
                         "when it exists at start-up; empty: none", read_only=True))
         self.declare_parameter("checkpoint_period", 2.0, ParameterDescriptor(
             description="Wall seconds between checkpoints (> 0)", read_only=True))
+        self.declare_parameter("end_time", 0.0, ParameterDescriptor(
+            description="Simulated seconds after which the world stops advancing (> 0; 0: when every UAV is done)",
+            read_only=True))
+        self.declare_parameter("start_after_subscribers", [""], ParameterDescriptor(
+            description="Hold the clock at 0 until these nodes (e.g. recorder) subscribe to every UAV state topic",
+            read_only=True))
+        self.declare_parameter("odometry_period", 0.5, ParameterDescriptor(
+            description="Simulated seconds between nav_msgs/Odometry publications (>= 0; 0: with every state)",
+            read_only=True))
         self.declare_parameter("marker_period", 1.0, ParameterDescriptor(
             description="Wall seconds between RViz marker updates (> 0)"))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -98,8 +139,35 @@ class WorldNode(Node):
             self.get_logger().info(f"resumed from checkpoint {self.checkpoint} at t={self.sim.time:.1f} s")
         self.ids = [int(uav_id) for uav_id in self.scenario.uav_ids]
         self.tick_period = self._positive("tick_period")
-        self.real_time_factor = self._positive("real_time_factor")
+        self.stepping = self.get_parameter("stepping").value
+        if self.stepping not in STEPPING:
+            raise ValueError(f"parameter stepping: must be one of {STEPPING}, got {self.stepping!r}")
+        self.lockstep = self.stepping == "lockstep"
+        self.control_period = float(self.get_parameter("control_period").value)
+        self.steps_per_control = steps_per_period(self.control_period, self.sim.step_size)
+        self.real_time_factor = float(self.get_parameter("real_time_factor").value)
+        if not (math.isfinite(self.real_time_factor) and (self.real_time_factor > 0 or
+                                                          (self.lockstep and self.real_time_factor == 0))):
+            raise ValueError(f"parameter real_time_factor: must be > 0 (or 0 = no cap in lockstep), "
+                             f"got {self.real_time_factor}")
         self.wait_for_agents = bool(self.get_parameter("wait_for_agents").value)
+        self.gate = LockstepGate(len(self.ids), agent_timeout=self._positive("agent_timeout"),
+                                 planner_timeout=self._positive("planner_timeout"),
+                                 plan_timeout=self._positive("plan_timeout"),
+                                 wait_for_planner=bool(self.get_parameter("wait_for_planner").value))
+        self._pace_anchor: tuple[float, float] | None = None  # (sim s, wall s) of the last speed change
+        self.plans: list[tuple[int, int]] = []  # (plan_id, effective stamp ns) of every plan received
+        self.future_commands = 0
+        self.received_commands = np.zeros((len(self.ids), 3))  # lockstep: applied at the next step
+        self.received = np.zeros(len(self.ids), dtype=bool)
+        self.odometry_period = float(self.get_parameter("odometry_period").value)
+        if not (math.isfinite(self.odometry_period) and self.odometry_period >= 0):
+            raise ValueError(f"parameter odometry_period: must be a finite number >= 0, got {self.odometry_period}")
+        self._next_odometry_time = 0.0
+        self.end_time = float(self.get_parameter("end_time").value)
+        if not (math.isfinite(self.end_time) and self.end_time >= 0):
+            raise ValueError(f"parameter end_time: must be a finite number >= 0, got {self.end_time}")
+        self.awaited_subscribers = {name for name in self.get_parameter("start_after_subscribers").value if name}
         self._step_carry = 0.0
         self._running = False
         self.plan: SwarmPlan | None = None
@@ -107,11 +175,11 @@ class WorldNode(Node):
         self.flown: list[list[np.ndarray]] = [[] for _ in self.ids]
 
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, topics.CLOCK_QOS)
-        self.state_pubs = [self.create_publisher(UavState, topics.uav_state(i), topics.TELEMETRY_QOS)
+        self.state_pubs = [self.create_publisher(UavState, topics.uav_state(i), topics.CONTROL_QOS)
                            for i in self.ids]
         self.odom_pubs = [self.create_publisher(Odometry, topics.uav_odom(i), topics.TELEMETRY_QOS)
                           for i in self.ids]
-        self.obstacle_pub = self.create_publisher(ObstacleSet, topics.OBSTACLES, topics.TELEMETRY_QOS)
+        self.obstacle_pub = self.create_publisher(ObstacleSet, topics.OBSTACLES, topics.CONTROL_QOS)
         self.event_pub = self.create_publisher(SwarmEvent, topics.EVENTS, topics.EVENT_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, topics.MARKERS, topics.EVENT_QOS)
         self.static_marker_pub = self.create_publisher(MarkerArray, topics.MARKERS_STATIC, topics.PLAN_QOS)
@@ -121,8 +189,9 @@ class WorldNode(Node):
         for index, uav_id in enumerate(self.ids):
             self.create_subscription(AccelStamped, topics.uav_command(uav_id),
                                      lambda msg, index=index: self._on_command(index, msg),
-                                     topics.TELEMETRY_QOS)
+                                     topics.CONTROL_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
+        self.create_subscription(PlannerSync, topics.PLANNER_SYNC, self._on_planner_sync, topics.CONTROL_QOS)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.tick_period, self._tick, clock=steady)
@@ -133,9 +202,12 @@ class WorldNode(Node):
         self._next_obstacle_time = 0.0
         self.published.publish(self.static_marker_pub,
                                markers.static_world(self.scenario, self.get_clock().now().to_msg()))
+        speed = ("as fast as the nodes allow" if self.real_time_factor == 0 else
+                 f"real-time factor {'at most ' if self.lockstep else ''}{self.real_time_factor:g}")
+        period = f"control period {self.control_period:g} s" if self.lockstep else f"tick {self.tick_period:g} s wall"
         self.get_logger().info(
             f"world_sim: scenario {self.scenario.name} ({self.scenario.n_uavs} UAVs), model {model_name}, "
-            f"step {self.sim.step_size} s, real-time factor {self.real_time_factor}")
+            f"step {self.sim.step_size} s, {self.stepping} stepping, {period}, {speed}")
 
     def _positive(self, name: str) -> float:
         value = float(self.get_parameter(name).value)
@@ -145,14 +217,22 @@ class WorldNode(Node):
 
     def _on_set_parameters(self, params: list) -> SetParametersResult:
         for param in params:
-            if param.name in ("real_time_factor", "marker_period") and not (
-                    isinstance(param.value, (int, float)) and math.isfinite(param.value) and param.value > 0):
-                return SetParametersResult(successful=False, reason=f"{param.name} must be a finite number > 0")
+            number = isinstance(param.value, (int, float)) and not isinstance(param.value, bool) \
+                and math.isfinite(param.value)
+            uncapped = param.name == "real_time_factor" and self.lockstep and number and param.value == 0
+            if param.name in ("real_time_factor", "marker_period", "agent_timeout", "planner_timeout",
+                              "plan_timeout") and not (number and (param.value > 0 or uncapped)):
+                return SetParametersResult(successful=False, reason=f"{param.name} must be a finite number > 0"
+                                           + (" (or 0: no cap)" if param.name == "real_time_factor"
+                                              and self.lockstep else ""))
         for param in params:
             if param.name == "real_time_factor":
                 self.real_time_factor = float(param.value)
+                self._pace_anchor = None
             elif param.name == "wait_for_agents":
                 self.wait_for_agents = bool(param.value)
+            elif param.name in ("agent_timeout", "planner_timeout", "plan_timeout"):
+                setattr(self.gate, param.name, float(param.value))
         return SetParametersResult(successful=True)
 
     def _on_command(self, index: int, msg: AccelStamped) -> None:
@@ -162,51 +242,159 @@ class WorldNode(Node):
             self.get_logger().warn(f"dropped non-finite command for UAV {self.ids[index]}",
                                    throttle_duration_sec=5.0)
             return
-        self.sim.set_command(index, command)
+        stamp = nanoseconds_of(msg.header.stamp)
+        if self.lockstep and stamp > self.gate.current_ns:
+            self.future_commands += 1
+            self.get_logger().warn(f"dropped a command for UAV {self.ids[index]} stamped ahead of the world "
+                                   f"({self.future_commands} so far)", throttle_duration_sec=5.0)
+            return
         self.commanded.add(index)
+        if self.lockstep:  # held until the step, so that start-up heartbeats show the initial state
+            self.received_commands[index] = command
+            self.received[index] = True
+            self.gate.command(index, stamp)
+            self._lockstep_step()
+        else:
+            self.sim.set_command(index, command)
 
     def _on_plan(self, msg: SwarmPlan) -> None:
         self.plan = msg
+        self.plans.append((int(msg.plan_id), nanoseconds_of(msg.header.stamp)))
+        if self.lockstep:
+            self.gate.plan(msg.plan_id)
+            self._lockstep_step()
+
+    def _on_planner_sync(self, msg: PlannerSync) -> None:
+        pending = PendingPlan(int(msg.pending_plan_id), nanoseconds_of(msg.effective_time)) \
+            if msg.replan_pending else None
+        self.gate.planner_sync(nanoseconds_of(msg.header.stamp), pending)
+        if self.lockstep:
+            self._lockstep_step()
+
+    def plan_in_force(self, stamp_ns: int) -> int:
+        """Id of the plan in force at ``stamp_ns`` (-1: none): lockstep, the newest one whose stamp
+        (effective time) has come; free mode, the newest received."""
+        ids = [plan_id for plan_id, effective in self.plans if effective <= stamp_ns or not self.lockstep]
+        return max(ids, default=-1)
+
+    @property
+    def finished(self) -> bool:
+        """Every UAV done, or the end time reached."""
+        return self.sim.all_done or (self.end_time > 0 and self.sim.time >= self.end_time - 1e-9)
+
+    def _subscribers_ready(self) -> bool:
+        """Every awaited node (start_after_subscribers) subscribes to every UAV state topic."""
+        if not self.awaited_subscribers:
+            return True
+        for uav_id in self.ids:
+            names = {info.node_name for info in self.get_subscriptions_info_by_topic(topics.uav_state(uav_id))}
+            if not self.awaited_subscribers <= names:
+                return False
+        self.awaited_subscribers = set()
+        return True
 
     @property
     def started(self) -> bool:
-        """Running: not waiting, or plan and every agent's command seen, or resumed mid-run."""
-        return (not self.wait_for_agents or self.sim.time > 0
-                or (self.plan is not None and len(self.commanded) == len(self.ids)))
+        """Running: not waiting, or plan and every agent's command seen (and the awaited subscribers
+        there), or resumed mid-run."""
+        if not self.wait_for_agents or self.sim.time > 0:
+            return True
+        if self.plan is None or not self._subscribers_ready():
+            return False
+        return self.gate.all_commanded(0) if self.lockstep else len(self.commanded) == len(self.ids)
+
+    def _begin_running(self) -> None:
+        self._running = True
+        self.get_logger().info("simulation clock started")
+        if self.lockstep:
+            self.gate.begin(self.gate.current_ns, time.monotonic(), self.gate.observation_ns is not None)
+
+    def _lockstep_step(self) -> None:
+        """Advance one control period if nothing blocks it (called on every input and tick)."""
+        if not self._running:
+            if not self.started:
+                return
+            self._begin_running()
+        if self.finished:
+            return
+        next_time = self.sim.time + self.control_period
+        active = (self.sim.modes != MODE_ARRIVED) & (self.sim.modes != MODE_COLLIDED)
+        blockers = self.gate.blockers(nanoseconds_of(time_msg(next_time)), active, time.monotonic())
+        if self.gate.newly_silent:
+            silent = [self.ids[i] for i in self.gate.newly_silent]
+            self.get_logger().warn(f"t={self.sim.time:.1f} s: agents of UAVs {silent} silent for "
+                                   f"{self.gate.agent_timeout:g} s: not waiting for them")
+        if self.gate.gave_up_on_plan:
+            self.gate.gave_up_on_plan = False
+            self.get_logger().warn(f"t={self.sim.time:.1f} s: the announced replan did not come within "
+                                   f"{self.gate.plan_timeout:g} s: flying on")
+        if blockers:
+            return
+        wall = time.monotonic()
+        if self._pace_anchor is None:
+            self._pace_anchor = (self.sim.time, wall)
+        delay = pace_delay(next_time, *self._pace_anchor, wall, self.real_time_factor)
+        if delay > 0:
+            time.sleep(delay)
+        self.sim.set_commands(self.received, self.received_commands)
+        self.received[:] = False
+        for event in self.sim.advance(self.steps_per_control):
+            self._publish_event(event)
+        stamp = time_msg(self.sim.time)
+        observation = self._publish_clock_states_obstacles(stamp)
+        self.gate.begin(nanoseconds_of(stamp), time.monotonic(), observation)
+
+    def _publish_clock_states_obstacles(self, stamp: Time) -> bool:
+        """One control instant's publications; returns whether an obstacle observation went out."""
+        self.clock_pub.publish(ClockMsg(clock=stamp))
+        self._publish_states(stamp)
+        if self.sim.time >= self._next_obstacle_time - 1e-9:
+            self._next_obstacle_time = self.sim.time + self.scenario.obstacle_measurement_period
+            self._publish_obstacles(stamp)
+            return True
+        return False
 
     def _tick(self) -> None:
+        if self.lockstep:
+            if self._running:
+                self._lockstep_step()  # timeouts of silent agents / planner
+            else:  # start-up heartbeat: the states of t = 0 until every node is ready
+                stamp = time_msg(self.sim.time)
+                self._next_obstacle_time = self.sim.time
+                self.gate.begin(nanoseconds_of(stamp), time.monotonic(), self._publish_clock_states_obstacles(stamp))
+                self._lockstep_step()
+            return
         if self.started and not self._running:
-            self._running = True
-            self.get_logger().info("simulation clock started")
-        if self.started and not self.sim.all_done:
+            self._begin_running()
+        if self.started and not self.finished:
             self._step_carry += self.real_time_factor * self.tick_period / self.sim.step_size
             steps = int(self._step_carry)
             self._step_carry -= steps
             if steps:
                 for event in self.sim.advance(steps):
                     self._publish_event(event)
-        stamp = time_msg(self.sim.time)
-        self.clock_pub.publish(ClockMsg(clock=stamp))
-        self._publish_states(stamp)
-        if self.sim.time >= self._next_obstacle_time:
-            self._next_obstacle_time = self.sim.time + self.scenario.obstacle_measurement_period
-            self._publish_obstacles(stamp)
+        self._publish_clock_states_obstacles(time_msg(self.sim.time))
 
     def _publish_states(self, stamp: Time) -> None:
         positions, velocities = self.sim.positions, self.sim.velocities
         speed = np.linalg.norm(velocities, axis=1)
         heading = np.arctan2(velocities[:, 1], velocities[:, 0])
         path_angle = np.arctan2(velocities[:, 2], np.hypot(velocities[:, 0], velocities[:, 1]))
+        plan_id = self.plan_in_force(nanoseconds_of(stamp))
+        odometry = self.sim.time >= self._next_odometry_time - 1e-9
+        if odometry:
+            self._next_odometry_time = self.sim.time + self.odometry_period
         for index, uav_id in enumerate(self.ids):
             state = UavState(uav_id=uav_id, heading=float(heading[index]),
                              flight_path_angle=float(path_angle[index]), airspeed=float(speed[index]),
-                             mode=int(self.sim.modes[index]))
+                             mode=int(self.sim.modes[index]), plan_id=plan_id)
             state.header.stamp = stamp
             state.header.frame_id = "world"
             state.position.x, state.position.y, state.position.z = map(float, positions[index])
             state.velocity.x, state.velocity.y, state.velocity.z = map(float, velocities[index])
             self.state_pubs[index].publish(state)
-            self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
+            if odometry:
+                self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
             flown = self.flown[index]
             if not flown or np.linalg.norm(positions[index] - flown[-1]) > markers.FLOWN_PATH_SPACING:
                 flown.append(positions[index].copy())
