@@ -39,8 +39,8 @@ class Swarm:
 
     def commands(self) -> dict[str, list[str]]:
         base = ["--ros-args", "--params-file", str(PARAMS)]
-        world = [*base, "-p", f"scenario:={SCENARIO}", "-p", "real_time_factor:=15.0", "-p",
-                 "dynamics_model:=double_integrator", "-p", f"checkpoint:={self.checkpoint}",
+        world = [*base, "-p", f"scenario:={SCENARIO}", "-p", "real_time_factor:=15.0", "-p", "control_period:=0.4",
+                 "-p", "dynamics_model:=double_integrator", "-p", f"checkpoint:={self.checkpoint}",
                  "-p", "checkpoint_period:=0.5"]
         planner = [*base, "-p", f"scenario:={SCENARIO}", "-p", "algorithm:=straight"]
         result = {"world_sim": [sys.executable, "-m", "world_sim.world_node", *world],

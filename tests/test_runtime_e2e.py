@@ -17,9 +17,15 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 FORMATION_RMS_BOUND = 400.0  # m, stated bound on the formation RMS error of a full mission
 
 
+# Whole missions in lockstep with a 0.4 s control period (the old free-mode period at 20x): the
+# 0.1 s default is covered by the reproducibility tests (test_lockstep.py) and the README's demo.
+MISSION_CONTROL_PERIOD = "0.4"
+
+
 def swarm_run(tmp_path: Path, *args: str, timeout: float = 600.0) -> tuple[int, dict, str]:
     out = tmp_path / "run"
-    command = [sys.executable, "-m", "swarm_bringup.launcher", "run", *args]
+    command = [sys.executable, "-m", "swarm_bringup.launcher", "run", *args,
+               "--control-period", MISSION_CONTROL_PERIOD]
     if "--record" not in args:
         command += ["--out", str(out)]
     result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=timeout)
