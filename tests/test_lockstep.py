@@ -55,7 +55,9 @@ def test_a_silent_agent_is_not_waited_for_after_its_timeout_and_rejoins_when_it_
     g.command(0, 2 * SECOND)
     g.command(1, 2 * SECOND)
     assert g.blockers(3 * SECOND, active, wall=12.3) == [] and g.newly_silent == []  # still silent
-    g.command(2, SECOND)  # it is back (with an old stamp): waited for again from the next instant
+    g.command(2, SECOND)  # an answer to an old instant (a backlog): still not waited for
+    assert g.blockers(3 * SECOND, active, wall=12.3) == [] and g.silent[2]
+    g.command(2, 2 * SECOND)  # it answers the current instant: waited for again from the next one
     g.begin(3 * SECOND, wall=12.4, observation=False)
     g.command(0, 3 * SECOND)
     g.command(1, 3 * SECOND)

@@ -210,7 +210,7 @@ def test_agents_hold_during_a_partition_and_the_mission_completes_after_it(netns
     netns.start("world_sim", netns.a, [
         python, "-m", "world_sim.world_node", "--ros-args", "--params-file", str(PARAMS),
         "-p", f"scenario:={SCENARIO}", "-p", f"real_time_factor:={REAL_TIME_FACTOR}",
-        "-p", "dynamics_model:=double_integrator"])
+        "-p", "dynamics_model:=double_integrator", "-p", "control_period:=0.4"])  # lockstep, CI-fast period
     netns.start("planner", netns.a, [
         python, "-m", "swarm_planner.planner_node", "--ros-args", "--params-file", str(PARAMS),
         "-p", f"scenario:={SCENARIO}", "-p", "algorithm:=straight"])

@@ -115,8 +115,8 @@ def test_late_joiner_receives_the_plan_and_replan_service_answers(tmp_path):
     from swarm_msgs.msg import SwarmPlan
 
     planner = subprocess.Popen(
-        [sys.executable, "-m", "swarm_planner.planner_node", "--ros-args", "-p",
-         f"scenario:={REPO / 'config/scenario1.yaml'}", "-p", "algorithm:=straight"],
+        [sys.executable, "-m", "swarm_planner.planner_node", "--ros-args", "-p",  # free: replans at once
+         f"scenario:={REPO / 'config/scenario1.yaml'}", "-p", "algorithm:=straight", "-p", "stepping:=free"],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         time.sleep(8.0)  # the plan is out long before we subscribe

@@ -22,6 +22,7 @@ setup(
             "swarm_demo = swarm_analysis.demo:main",
             "swarm_plan = swarm_analysis.campaign_table6:main",
             "swarm_report = swarm_analysis.report:main",
+            "swarm_sweep = swarm_analysis.sweep:main",
         ],
     },
 )

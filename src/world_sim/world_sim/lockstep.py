@@ -6,7 +6,8 @@ t_{k+1} = t_k + control_period only when it holds
 * a command stamped t_k from every agent whose UAV is still flying (not arrived or collided),
   except agents that are *silent*: an agent that has not answered ``agent_timeout`` wall seconds
   after the states of t_k went out is not waited for (its last command expires in simulated time
-  as in free mode, the UAV flies on unaccelerated, HOLDING), until a command of it arrives again;
+  as in free mode, the UAV flies on unaccelerated, HOLDING), until it answers a current instant
+  again (after a partition an agent first works through the states it missed);
 * the planner's answer (``PlannerSync``) to the obstacle observation published at t_k, if one was
   published there and the planner takes part (``wait_for_planner``); a planner silent for
   ``planner_timeout`` wall seconds is not waited for until it answers again;
@@ -67,9 +68,11 @@ class LockstepGate:
         self.observation_ns = int(stamp_ns) if observation else None
 
     def command(self, uav_index: int, stamp_ns: int) -> None:
-        """A command from an agent: it answers for ``stamp_ns``; a silent agent rejoins."""
+        """A command from an agent: it answers for ``stamp_ns``; a silent agent rejoins once it
+        answers the current instant (not while it works through a backlog of old states)."""
         self.command_ns[uav_index] = max(int(stamp_ns), int(self.command_ns[uav_index]))
-        self.silent[uav_index] = False
+        if stamp_ns >= self.current_ns:
+            self.silent[uav_index] = False
 
     def planner_sync(self, stamp_ns: int, pending: PendingPlan | None) -> None:
         """The planner answered the observation ``stamp_ns``; ``pending`` is its announced replan."""

@@ -15,9 +15,11 @@ from typing import Any
 from swarm_analysis.bench.runtime.cases import (
     DEFAULT_CASES,
     LIGHT_PLANNER,
+    MAX_EXPECTED_RTF,
     QUICK_CASES,
     Case,
     parse_cases,
+    rtf_label,
     write_swarm_files,
 )
 from swarm_analysis.bench.runtime.launch import launch_main
@@ -73,7 +75,7 @@ def spec_for(case: Case, args: argparse.Namespace, folder: Path) -> RunSpec:
     probe = sorted({round(i * (case.n_uavs - 1) / max(count - 1, 1)) for i in range(count)})
     startup = args.startup_timeout or (400.0 if case.n_uavs >= 50 else None)
     # the simulated-time timeout only backs up the wall windows (which end the run)
-    timeout = 2.0 * args.window * sum(case.rtfs) + 60.0
+    timeout = 2.0 * args.window * sum(rtf or MAX_EXPECTED_RTF for rtf in case.rtfs) + 60.0
     return RunSpec(case.name, scenario, formation, case.n_uavs, case.agents_per_process, case.rtfs,
                    window=args.window, timeout=timeout, algorithm=algorithm, settings=settings, probe_uavs=probe,
                    startup_timeout=startup)
@@ -119,7 +121,7 @@ def text_table(rows: list[dict[str, Any]]) -> str:
         share = f"{_fmt(r['agent_core_share_mean'], '.1f', 100)}/{_fmt(r['agent_core_share_max'], '.1f', 100)}"
         lines.append(
             f"{r['n_uavs']:>5}{r['agents_per_process']:>7}{_fmt(r['agent_processes'], 'd'):>6}"
-            f"{r['requested_rtf']:>8.3g}{_fmt(r['achieved_rtf'], '.2f'):>8}{_fmt(r['sim_s'], '.0f'):>7}"
+            f"{rtf_label(r['requested_rtf']):>8}{_fmt(r['achieved_rtf'], '.2f'):>8}{_fmt(r['sim_s'], '.0f'):>7}"
             f"{_fmt(r['startup_wall_s'], '.0f'):>8}"
             f"{share:>13}{_fmt(r['agent_cpu_ms_per_sim_s'], '.2f'):>15}{_fmt(r['world_core_share'], '.0f', 100):>8}"
             f"{_fmt(r['planner_core_share'], '.0f', 100):>10}"
@@ -151,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
         folder = args.out / "runtime" / case.name
         spec = spec_for(case, args, folder)
         print(f"  [{index}/{len(args.cases)}] {case.n_uavs} UAVs, {case.agents_per_process} agents/process, "
-              f"RTF {'/'.join(f'{r:g}' for r in case.rtfs)}, planner {spec.algorithm or 'configured'} ...",
+              f"RTF {'/'.join(map(rtf_label, case.rtfs))}, planner {spec.algorithm or 'configured'} ...",
               file=sys.stderr, flush=True)
         load = os.getloadavg()[0]
         run = run_swarm(spec, folder, sample_period=args.sample_period, settle=args.settle)
@@ -160,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
         new = rows_of(case, run)
         rows += new
         for r in new:
-            print(f"      -> RTF {_fmt(r['achieved_rtf'], '.2f')} of {r['requested_rtf']:g}, agent CPU "
+            print(f"      -> RTF {_fmt(r['achieved_rtf'], '.2f')} of {rtf_label(r['requested_rtf'])}, agent CPU "
                   f"{_fmt(r['agent_core_share_mean'], '.1f', 100)} % of a core, latency median "
                   f"{_fmt(r['latency_median_ms'], '.1f')} ms, start-up {_fmt(r['startup_wall_s'], '.0f')} s, "
                   f"{r['stop']} ({run['total_wall_s']:.0f} s)", file=sys.stderr, flush=True)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-DEFAULT_CASES = "9:1:20,30:10:10,100:25:1/5"
-QUICK_CASES = "9:1:20,30:10:5"
+DEFAULT_CASES = "9:1:max,30:10:max,100:25:1/max"
+QUICK_CASES = "9:1:max,30:10:max"
 SPACING = 1000.0  # m between neighbouring UAVs of a generated line abreast
 LEG = 15000.0  # m flown along +x by a generated swarm
 ALTITUDE = 1000.0  # m, goal altitude of a generated swarm
@@ -18,13 +18,8 @@ CRUISE = 50.0  # m/s
 # Planner budget of the generated swarms: one free waypoint, 20 particles, 20 iterations per UAV
 # (near-straight, feasible paths for 100 UAVs in seconds; the planner's "straight" algorithm is
 # not accepted by plan_swarm, see the module docstring).
+MAX_EXPECTED_RTF = 50.0  # sizes the simulated-time timeout of an uncapped (max) window
 LIGHT_PLANNER = ("planner:n_waypoints:=1", "planner:n_particles:=20", "planner:max_iterations:=20")
-
-# ---- argument parsing helpers (shared with bench_degradation) -------------------------------------
-
-
-
-
 
 def id_list(text: str) -> list[int]:
     try:
@@ -48,7 +43,12 @@ class Case:
     @property
     def name(self) -> str:
         tick = "" if self.tick_period is None else f"-tick{self.tick_period:g}"
-        return f"n{self.n_uavs}-k{self.agents_per_process}-rtf{'+'.join(f'{r:g}' for r in self.rtfs)}{tick}"
+        return f"n{self.n_uavs}-k{self.agents_per_process}-rtf{'+'.join(map(rtf_label, self.rtfs))}{tick}"
+
+
+def rtf_label(rtf: float) -> str:
+    """``max`` for the uncapped lockstep speed (0), else the number."""
+    return "max" if rtf == 0 else f"{rtf:g}"
 
 
 def _positive(text: str) -> float:
@@ -56,6 +56,10 @@ def _positive(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(text)
     return value
+
+
+def _rtf(text: str) -> float:
+    return 0.0 if text == "max" else _positive(text)
 
 
 def parse_cases(text: str) -> list[Case]:
@@ -69,7 +73,7 @@ def parse_cases(text: str) -> list[Case]:
             raise argparse.ArgumentTypeError(f"case {item!r}: expected N:K:RTF[/RTF...][:TICK], e.g. 100:25:1/5")
         try:
             n, k = int(parts[0]), int(parts[1])
-            rtfs = tuple(_positive(r) for r in parts[2].split("/"))
+            rtfs = tuple(_rtf(r) for r in parts[2].split("/"))
             tick = _positive(parts[3]) if len(parts) == 4 else None
         except ValueError:
             raise argparse.ArgumentTypeError(f"case {item!r}: N and K must be integers, RTF and TICK numbers > 0") \

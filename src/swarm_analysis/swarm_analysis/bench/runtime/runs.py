@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from swarm_analysis.bench.runtime.cases import rtf_label
 from swarm_analysis.bench.runtime.cpu import ChildSampler, cpu_report
 from swarm_analysis.bench.runtime.probe import latency_stats
 from swarm_bringup.launcher import die_with_parent
@@ -51,7 +52,7 @@ def launcher_command(spec: RunSpec, out: Path) -> list[str]:
     command = [sys.executable, "-m", "swarm_analysis.bench.runtime", "launch", "--stop-file", str(out / "stop")]
     if spec.startup_timeout is not None:
         command += ["--startup-timeout", f"{spec.startup_timeout:g}"]
-    command += ["run", str(spec.scenario), "--out", str(out), "--rtf", f"{spec.rtfs[0]:g}",
+    command += ["run", str(spec.scenario), "--out", str(out), "--rtf", rtf_label(spec.rtfs[0]),
                 "--agents-per-process", str(spec.agents_per_process), "--formation", str(spec.formation)]
     if spec.timeout is not None:
         command += ["--timeout", f"{spec.timeout:g}"]
@@ -116,7 +117,7 @@ def run_swarm(spec: RunSpec, out: Path, *, sample_period: float = 0.5, settle: f
     if spec.window is not None:
         limit = (spec.startup_timeout or 120.0) + len(spec.rtfs) * spec.window + 90.0
     else:
-        limit = (spec.startup_timeout or 120.0) + 3.0 * (spec.timeout or 3600.0) / spec.rtfs[0] + 90.0
+        limit = (spec.startup_timeout or 120.0) + 3.0 * (spec.timeout or 3600.0) / (spec.rtfs[0] or 1.0) + 90.0
     started, switched, stopped_by_bench, stop_sent = None, 1, False, 0.0
     try:
         while launcher.poll() is None:

@@ -1,0 +1,283 @@
+"""Closed-loop Monte Carlo through the running system: ``./scripts/swarm sweep``.
+
+    ./scripts/swarm sweep --scenario config/scenario2.yaml --algorithms pso,vppso,fovppso --seeds 30 \\
+        [--jobs 2] [--first-seed 0] [--timeout SIM_S] [--rtf max|N] [--control-period S] \\
+        [--set NODE:NAME:=VALUE ...] --out DIR
+
+Every (algorithm, seed) is one lockstep ``swarm_bringup.launcher run`` (planner, agents, world,
+replanning; the planner seed is the run's seed), ``--jobs`` at a time, each on its own
+ROS_DOMAIN_ID (``--domain-base`` + job slot, printed). Each run keeps its folder
+``DIR/runs/<algorithm>-seed<k>/`` (summary.json, logs). Per algorithm the sweep reports the
+success rate (every UAV at its goal, no collision), collisions, the distributions of the minimum
+separation and clearances, formation RMS error, flown length, replans and planning wall time
+(from the planner's log), with the two-sided Wilcoxon rank-sum p of FO-VPPSO against every other
+algorithm per metric; writes ``sweep.json``, ``sweep.md`` and one box plot per metric. A run that
+did not produce a summary (crash, start-up failure, interrupt) is listed with its reason and left
+out of the statistics, never dropped silently. Ctrl-C stops the runs in flight (they are listed
+as interrupted) and writes the reports of the finished ones; exit 130. Bad arguments: exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from queue import Queue
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from swarm_analysis.campaign_table1 import ranksum_p, statistics
+from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int, speed_factor
+from swarm_planner.mission import PLANNERS
+from world_sim.scenario import ScenarioError, load_scenario
+
+REFERENCE = "fovppso"
+MAX_DOMAIN_ID = 101  # the highest ROS_DOMAIN_ID that is safe on Linux (ephemeral port range)
+# metric: (summary key or derived name, label, unit); all compared with the rank-sum test
+METRICS = {
+    "min_uav_separation_m": ("min UAV separation", "m"),
+    "min_terrain_clearance_m": ("min terrain clearance", "m"),
+    "min_obstacle_clearance_m": ("min obstacle clearance", "m"),
+    "formation_rms_error_m": ("formation RMS error", "m"),
+    "total_flown_length_km": ("flown length", "km"),
+    "replans": ("replans", ""),
+    "collisions": ("collided UAVs", ""),
+    "planning_wall_s": ("planning wall time", "s"),
+}
+PLAN_LINE = re.compile(r"\]: plan \d+ \(.*?\): .*?, ([0-9.]+) s wall")
+
+
+@dataclass(frozen=True)
+class RunJob:
+    algorithm: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"{self.algorithm}-seed{self.seed}"
+
+
+def _algorithms(text: str) -> list[str]:
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    unknown = [name for name in names if name not in PLANNERS]
+    if not names or unknown or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"expected distinct names out of {', '.join(PLANNERS)}, got {text!r}")
+    return names
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="swarm sweep", description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", type=Path, required=True, help="scenario YAML")
+    parser.add_argument("--algorithms", type=_algorithms, default=["pso", "vppso", "fovppso"],
+                        help="comma-separated planners (default pso,vppso,fovppso)")
+    parser.add_argument("--seeds", type=positive_int, required=True, help="runs per algorithm")
+    parser.add_argument("--first-seed", type=non_negative_int, default=0, help="seed of the first run (default 0)")
+    parser.add_argument("--jobs", type=positive_int, default=1, help="runs at a time (default 1)")
+    parser.add_argument("--domain-base", type=non_negative_int, default=80,
+                        help="ROS_DOMAIN_ID of job slot 0; slot j uses base + j (default 80)")
+    parser.add_argument("--timeout", type=positive_float, default=None, help="simulated s per run (launcher default)")
+    parser.add_argument("--rtf", type=speed_factor, default=None, metavar="N|max", help="speed cap (default max)")
+    parser.add_argument("--control-period", type=positive_float, default=None, help="lockstep control period, s")
+    parser.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                        help="extra ROS parameter for every run (as for run)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder")
+    args = parser.parse_args(argv)
+    if args.domain_base + args.jobs - 1 > MAX_DOMAIN_ID:
+        parser.error(f"--domain-base {args.domain_base} + --jobs {args.jobs} exceeds ROS_DOMAIN_ID {MAX_DOMAIN_ID}")
+    try:
+        load_scenario(args.scenario)
+    except ScenarioError as error:
+        parser.error(str(error))
+    return args
+
+
+def launcher_command(job: RunJob, args: argparse.Namespace, out: Path) -> list[str]:
+    command = [sys.executable, "-m", "swarm_bringup.launcher", "run", str(args.scenario), "--algorithm",
+               job.algorithm, "--seed", str(job.seed), "--out", str(out)]
+    for flag, value in (("--timeout", args.timeout), ("--control-period", args.control_period)):
+        if value is not None:
+            command += [flag, f"{value:g}"]
+    if args.rtf is not None:
+        command += ["--rtf", "max" if args.rtf == 0 else f"{args.rtf:g}"]
+    for setting in args.set:
+        command += ["--set", setting]
+    return command
+
+
+def planning_wall_time(planner_log: Path) -> float | None:
+    """Sum of the planner's wall times over the run's plans (its log lines), or None."""
+    try:
+        times = [float(m.group(1)) for m in PLAN_LINE.finditer(planner_log.read_text(errors="replace"))]
+    except OSError:
+        return None
+    return float(sum(times)) if times else None
+
+
+def run_one(job: RunJob, args: argparse.Namespace, domains: Queue, stop: threading.Event) -> dict[str, Any]:
+    """One run on a free domain id; its record (metrics, or the reason it failed)."""
+    out = args.out / "runs" / job.name
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)
+    record: dict[str, Any] = {"algorithm": job.algorithm, "seed": job.seed, "folder": str(out)}
+    if stop.is_set():
+        return record | {"failed": "not started (interrupted)"}
+    domain = domains.get()
+    try:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED="1")
+        with (out / "launcher.log").open("w") as log:
+            process = subprocess.Popen(launcher_command(job, args, out), stdout=log, stderr=subprocess.STDOUT,
+                                       stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+            while process.poll() is None:
+                if stop.wait(0.5) and process.poll() is None:
+                    process.send_signal(signal.SIGINT)
+                    process.wait()
+        record |= {"domain_id": domain, "exit_code": process.returncode}
+    finally:
+        domains.put(domain)
+    summary_path = out / "summary.json"
+    if stop.is_set() or process.returncode == 130:
+        return record | {"failed": "interrupted"}
+    if process.returncode not in (0, 1) or not summary_path.exists():
+        tail = (out / "launcher.log").read_text(errors="replace").splitlines()[-5:]
+        return record | {"failed": f"launcher exit {process.returncode}: " + " | ".join(tail)}
+    summary = json.loads(summary_path.read_text())
+    collisions = sum(bool(c) for c in summary.get("collided", {}).values())
+    record |= {
+        "success": bool(summary.get("all_goals_reached")) and collisions == 0,
+        "collisions": collisions, "stop_reason": summary.get("stop_reason"),
+        "planning_wall_s": planning_wall_time(out / "logs" / "planner.log"),
+        "real_time_factor": summary.get("real_time_factor"),
+        **{key: summary.get(key) for key in METRICS if key in summary},
+    }
+    return record
+
+
+def summarise(records: list[dict[str, Any]], algorithms: list[str]) -> dict[str, Any]:
+    """Per algorithm: success rate and metric distributions; rank-sum p of FO-VPPSO vs the others."""
+    done = {a: [r for r in records if r["algorithm"] == a and "failed" not in r] for a in algorithms}
+    result: dict[str, Any] = {}
+    for algorithm, runs in done.items():
+        entry: dict[str, Any] = {"runs": len(runs), "failed": sum(1 for r in records if r["algorithm"] == algorithm
+                                                                  and "failed" in r),
+                                 "success_rate": float(np.mean([r["success"] for r in runs])) if runs else None,
+                                 "metrics": {}}
+        for metric in METRICS:
+            values = np.array([r[metric] for r in runs if r.get(metric) is not None], dtype=float)
+            entry["metrics"][metric] = statistics(values) | {"n": int(values.size)} if values.size else {"n": 0}
+        result[algorithm] = entry
+    if REFERENCE in done:
+        for algorithm in algorithms:
+            if algorithm == REFERENCE:
+                continue
+            pvalues = {}
+            for metric in (*METRICS, "success"):
+                ref = np.array([r[metric] for r in done[REFERENCE] if r.get(metric) is not None], dtype=float)
+                other = np.array([r[metric] for r in done[algorithm] if r.get(metric) is not None], dtype=float)
+                pvalues[metric] = ranksum_p(ref, other)[0] if ref.size and other.size else None
+            result[algorithm]["ranksum_p_vs_fovppso"] = pvalues
+    return result
+
+
+def _cell(stats: dict[str, Any]) -> str:
+    return "n/a" if not stats.get("n") else f"{stats['median']:.4g} [{stats['best']:.4g}, {stats['worst']:.4g}]"
+
+
+def sweep_markdown(stats: dict[str, Any], records: list[dict[str, Any]], args: argparse.Namespace) -> str:
+    algorithms = list(stats)
+    lines = [f"# Closed-loop sweep: {args.scenario.name}, {args.seeds} seeds from {args.first_seed}", "",
+             "Median [min, max] over the finished runs; p = two-sided Wilcoxon rank-sum of FO-VPPSO vs the "
+             "algorithm.", "", "| metric | " + " | ".join(algorithms) + " |",
+             "|---|" + "---|" * len(algorithms)]
+    lines.append("| runs finished (failed) | " + " | ".join(
+        f"{stats[a]['runs']} ({stats[a]['failed']})" for a in algorithms) + " |")
+    lines.append("| success rate | " + " | ".join(
+        "n/a" if stats[a]["success_rate"] is None else f"{stats[a]['success_rate']:.0%}" for a in algorithms) + " |")
+    for metric, (label, unit) in METRICS.items():
+        lines.append(f"| {label}{f' ({unit})' if unit else ''} | " + " | ".join(
+            _cell(stats[a]["metrics"][metric]) for a in algorithms) + " |")
+    others = [a for a in algorithms if "ranksum_p_vs_fovppso" in stats[a]]
+    if others:
+        lines += ["", "| p (FO-VPPSO vs) | " + " | ".join(others) + " |", "|---|" + "---|" * len(others)]
+        for metric in (*METRICS, "success"):
+            label = METRICS[metric][0] if metric in METRICS else "success"
+            lines.append(f"| {label} | " + " | ".join(
+                "n/a" if stats[a]["ranksum_p_vs_fovppso"][metric] is None
+                else f"{stats[a]['ranksum_p_vs_fovppso'][metric]:.3g}" for a in others) + " |")
+    failed = [r for r in records if "failed" in r]
+    if failed:
+        lines += ["", "Failed runs:"] + [f"- {r['algorithm']} seed {r['seed']}: {r['failed']}" for r in failed]
+    return "\n".join(lines) + "\n"
+
+
+def write_box_plots(records: list[dict[str, Any]], algorithms: list[str], out: Path) -> list[Path]:
+    from matplotlib.figure import Figure
+
+    from swarm_analysis.figures import save_figure
+
+    paths = []
+    for metric, (label, unit) in METRICS.items():
+        groups = [[r[metric] for r in records if r["algorithm"] == a and "failed" not in r
+                   and r.get(metric) is not None] for a in algorithms]
+        if not any(groups):
+            continue
+        fig = Figure(figsize=(5, 3.5))
+        axis = fig.add_subplot()
+        axis.boxplot([g if g else [np.nan] for g in groups], tick_labels=algorithms)
+        axis.set_ylabel(f"{label} ({unit})" if unit else label)
+        axis.set_title(label)
+        paths.append(save_figure(fig, out / f"box_{metric}.png"))
+    return paths
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    jobs = [RunJob(a, seed) for a in args.algorithms for seed in range(args.first_seed, args.first_seed + args.seeds)]
+    domains: Queue = Queue()
+    for slot in range(args.jobs):
+        domains.put(args.domain_base + slot)
+    print(f"swarm sweep: {len(jobs)} runs of {args.scenario} ({', '.join(args.algorithms)} x {args.seeds} seeds), "
+          f"{args.jobs} at a time on ROS_DOMAIN_ID {args.domain_base}..{args.domain_base + args.jobs - 1}",
+          file=sys.stderr, flush=True)
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
+    began = time.monotonic()
+    records: list[dict[str, Any]] = []
+    try:
+        with ThreadPoolExecutor(max_workers=args.jobs) as pool, tqdm(total=len(jobs), desc="sweep", unit="run") as bar:
+            futures = [pool.submit(run_one, job, args, domains, stop) for job in jobs]
+            for future in as_completed(futures):
+                record = future.result()
+                records.append(record)
+                bar.update()
+                if "failed" in record:
+                    tqdm.write(f"  {record['algorithm']} seed {record['seed']}: {record['failed']}", file=sys.stderr)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    records.sort(key=lambda r: (args.algorithms.index(r["algorithm"]), r["seed"]))
+    stats = summarise(records, args.algorithms)
+    report = {"scenario": str(args.scenario), "algorithms": args.algorithms, "seeds": args.seeds,
+              "first_seed": args.first_seed, "jobs": args.jobs, "interrupted": stop.is_set(),
+              "wall_time_s": time.monotonic() - began, "statistics": stats, "runs": records}
+    (args.out / "sweep.json").write_text(json.dumps(report, indent=2) + "\n")
+    (args.out / "sweep.md").write_text(sweep_markdown(stats, records, args))
+    figures = write_box_plots(records, args.algorithms, args.out)
+    print(sweep_markdown(stats, records, args))
+    print(f"swarm sweep: {len(records)} runs in {report['wall_time_s']:.0f} s; wrote {args.out / 'sweep.json'}, "
+          f"{args.out / 'sweep.md'} and {len(figures)} box plots")
+    return 130 if stop.is_set() else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
