@@ -126,6 +126,16 @@ def test_bad_command_lines_exit_2_with_a_message(command):
     assert (result.stderr or result.stdout).strip()
 
 
+def test_run_refuses_a_formation_that_does_not_fit_the_scenario_before_starting(tmp_path):
+    result = subprocess.run([*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--formation",
+                             "tests/data/formation30.yaml", "--out", str(tmp_path / "run")],
+                            cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert "tests/data/formation30.yaml" in result.stderr and "config/scenario1.yaml" in result.stderr
+    assert "30 UAVs" in result.stderr and "9 UAVs" in result.stderr
+    assert not (tmp_path / "run").exists()  # refused before any process started
+
+
 def test_run_never_overwrites_a_recorded_bag(tmp_path):
     (tmp_path / "bag").mkdir()
     result = subprocess.run([*PY, "swarm_bringup.launcher", "run", "config/scenario1.yaml", "--record", str(tmp_path)],

@@ -28,6 +28,7 @@ import yaml
 from swarm_bringup import CONFIG_DIR
 from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int, speed_factor
 from swarm_planner.mission import PLANNERS
+from uav_agent.consensus_cli import ConfigError, load_config
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
 GRACE_PERIOD = 5.0  # s a process gets to exit after SIGINT before SIGTERM, then SIGKILL
@@ -163,6 +164,21 @@ def node_overrides(settings: list[str]) -> dict[str, list[str]]:
     return result
 
 
+def formation_mismatch(scenario: Scenario, scenario_path: Path, formation_path: Path) -> str | None:
+    """Why a formation file cannot fly a scenario (its graph must have one node per UAV id), or None."""
+    try:
+        config = load_config(formation_path)
+    except ConfigError as error:
+        return str(error)
+    nodes = set(range(config.graph.n))
+    ids = {int(i) for i in scenario.uav_ids}
+    if config.graph.n != scenario.n_uavs or ids != nodes:
+        return (f"--formation {formation_path} has a graph of {config.graph.n} UAVs (ids 0..{config.graph.n - 1}) "
+                f"but {scenario_path} has {scenario.n_uavs} UAVs (ids {sorted(ids)}); "
+                f"not in the graph: {sorted(ids - nodes)}, without a UAV: {sorted(nodes - ids)}")
+    return None
+
+
 def default_timeout(scenario: Scenario) -> float:
     distance = np.linalg.norm(scenario.goals - scenario.starts, axis=1).max()
     return 2.5 * float(distance) / scenario.cruise_speed + 60.0
@@ -186,14 +202,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"swarm run: --record {args.record}: {args.record / 'bag'} exists already; choose a new folder "
               "(a bag is never overwritten)", file=sys.stderr)
         return 2
-    out = args.out or args.record or Path("results") / f"run-{scenario.name}"
-    out.mkdir(parents=True, exist_ok=True)
     if args.rtf is None:
         args.rtf = 0.0 if args.stepping == "lockstep" else 20.0
     if args.stepping == "free" and args.rtf == 0:
         print("swarm run: --rtf max needs --stepping lockstep (free stepping runs at a set real-time factor)",
               file=sys.stderr)
         return 2
+    mismatch = formation_mismatch(scenario, args.scenario, args.formation)
+    if mismatch:
+        print(f"swarm run: {mismatch}", file=sys.stderr)
+        return 2
+    out = args.out or args.record or Path("results") / f"run-{scenario.name}"
+    out.mkdir(parents=True, exist_ok=True)
     speed = "max" if args.rtf == 0 else f"{args.rtf:g}"
     env = discovery_environment(args.multi_host)
     print(f"swarm run: scenario {scenario.name} ({scenario.n_uavs} UAVs) on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
