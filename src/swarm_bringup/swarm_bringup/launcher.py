@@ -29,8 +29,11 @@ from swarm_bringup import CONFIG_DIR
 from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int, speed_factor
 from swarm_planner.mission import PLANNERS
 from uav_agent.consensus_cli import ConfigError, load_config
+from uav_agent.delay_margin import delay_margin
+from uav_agent.derived_formation import derived_formation
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
+DEFAULT_FORMATION = CONFIG_DIR / "formation.yaml"
 GRACE_PERIOD = 5.0  # s a process gets to exit after SIGINT before SIGTERM, then SIGKILL
 PR_SET_PDEATHSIG = 1
 
@@ -123,8 +126,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="vehicle model of world_sim (default: config/swarm_params.yaml)")
     parser.add_argument("--params", type=Path, default=CONFIG_DIR / "swarm_params.yaml",
                         help="ROS parameter file of all nodes (default config/swarm_params.yaml)")
-    parser.add_argument("--formation", type=Path, default=CONFIG_DIR / "formation.yaml",
-                        help="formation/consensus configuration of the agents (default config/formation.yaml)")
+    parser.add_argument("--formation", type=Path, default=None,
+                        help="formation/consensus configuration of the agents (default: config/formation.yaml when "
+                             "it fits the scenario, else one derived from the scenario, written to OUT)")
     parser.add_argument("--timeout", type=positive_float, default=None,
                         help="simulated seconds before giving up (default: 2.5 x the slowest straight flight)")
     parser.add_argument("--startup-timeout", type=positive_float, default=120.0,
@@ -179,6 +183,24 @@ def formation_mismatch(scenario: Scenario, scenario_path: Path, formation_path: 
     return None
 
 
+def write_derived_formation(scenario: Scenario, path: Path) -> str | None:
+    """Write the formation derived from the scenario (uav_agent.derived_formation) with the gains of
+    config/formation.yaml; print its delay margin. Returns why it cannot fly (delay >= margin), or None."""
+    base = yaml.safe_load(DEFAULT_FORMATION.read_text())
+    document = derived_formation(base, scenario.uav_ids, scenario.starts, scenario.goals)
+    path.write_text(f"# Derived by swarm run from {scenario.name}: a chain in the lateral order of the starts, "
+                    f"the settings of {DEFAULT_FORMATION}\n" + yaml.safe_dump(document, sort_keys=False))
+    config = load_config(path)
+    margin = delay_margin(config.graph.laplacian, config.gains, config.h)
+    print(f"swarm run: formation derived for {scenario.n_uavs} UAVs ({path}): chain "
+          f"{'-'.join(str(a) for a, _ in document['graph']['edges'])}-{document['graph']['edges'][-1][1]}, "
+          f"delay margin tau* = {margin.tau:.3f} s, configured tau = {config.tau:g} s")
+    if not config.tau < margin.tau:
+        return (f"the configured delay tau = {config.tau:g} s ({DEFAULT_FORMATION}) is not below the delay margin "
+                f"tau* = {margin.tau:.3f} s of the formation derived for {scenario.name}")
+    return None
+
+
 def default_timeout(scenario: Scenario) -> float:
     distance = np.linalg.norm(scenario.goals - scenario.starts, axis=1).max()
     return 2.5 * float(distance) / scenario.cruise_speed + 60.0
@@ -190,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     for path, what in ((args.params, "--params"), (args.formation, "--formation")):
-        if not path.is_file():
+        if path is not None and not path.is_file():
             print(f"swarm run: {what} {path}: no such file", file=sys.stderr)
             return 2
     try:
@@ -208,12 +230,21 @@ def run(args: argparse.Namespace) -> int:
         print("swarm run: --rtf max needs --stepping lockstep (free stepping runs at a set real-time factor)",
               file=sys.stderr)
         return 2
-    mismatch = formation_mismatch(scenario, args.scenario, args.formation)
+    out = args.out or args.record or Path("results") / f"run-{scenario.name}"
+    derive = args.formation is None and formation_mismatch(scenario, args.scenario, DEFAULT_FORMATION) is not None
+    if args.formation is None:
+        args.formation = DEFAULT_FORMATION
+    mismatch = None if derive else formation_mismatch(scenario, args.scenario, args.formation)
     if mismatch:
         print(f"swarm run: {mismatch}", file=sys.stderr)
         return 2
-    out = args.out or args.record or Path("results") / f"run-{scenario.name}"
     out.mkdir(parents=True, exist_ok=True)
+    if derive:
+        args.formation = out / "formation.yaml"
+        refusal = write_derived_formation(scenario, args.formation)
+        if refusal:
+            print(f"swarm run: {refusal}", file=sys.stderr)
+            return 2
     speed = "max" if args.rtf == 0 else f"{args.rtf:g}"
     env = discovery_environment(args.multi_host)
     print(f"swarm run: scenario {scenario.name} ({scenario.n_uavs} UAVs) on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
