@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
 import numpy as np
+import pytest
 import yaml
 from conftest import REPO
 
@@ -54,3 +56,18 @@ def test_run_refuses_a_delay_above_the_margin_of_the_derived_formation(tmp_path)
     assert "delay margin" in result.stderr and "tau = 50" in result.stderr
     assert "formation derived for 30 UAVs" in result.stdout
     assert not (tmp_path / "run" / "logs").exists()  # no process was started
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_30_uav_scenario_flies_without_a_formation_file(tmp_path):
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-m", "swarm_bringup.launcher", "run", "tests/data/swarm30.yaml",
+                             "--algorithm", "straight", "--agents-per-process", "10", "--timeout", "10",
+                             "--out", str(out)], cwd=REPO, capture_output=True, text=True, timeout=600)
+    summary = json.loads((out / "summary.json").read_text())
+    assert "formation derived for 30 UAVs" in result.stdout, result.stdout + result.stderr
+    assert parse_config(yaml.safe_load((out / "formation.yaml").read_text())).graph.n == 30
+    assert summary["stop_reason"] == "simulated-time timeout" and summary["samples"] == 101, summary
+    assert set(summary["process_exit_codes"].values()) == {0}, summary["process_exit_codes"]
+    assert not any(summary["collided"].values())
