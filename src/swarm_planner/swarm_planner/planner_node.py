@@ -28,7 +28,7 @@ from dataclasses import replace
 import numpy as np
 import rclpy
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -37,15 +37,12 @@ import swarm_topics as topics
 from swarm_msgs.msg import ObstacleSet, PlannerProgress, PlannerSync, UavState
 from swarm_msgs.msg import SwarmPlan as SwarmPlanMsg
 from swarm_planner.mission import (
-    DEFAULT_ITERATIONS,
-    DEFAULT_PARTICLES,
-    DEFAULT_WAYPOINTS,
-    PLANNERS,
     TimedPath,
     plan_swarm,
 )
 from swarm_planner.optim import METHODS, parse_options
 from swarm_planner.plan_messages import plan_to_msg
+from swarm_planner.planner_parameters import declare_planner_parameters, parameter_error
 from swarm_planner.threat import threatened_uavs
 from world_sim.messages import seconds_of, time_msg
 from world_sim.obstacles import DynamicObstacles
@@ -60,48 +57,7 @@ class PlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__("planner")
-        self.declare_parameter("scenario", "", ParameterDescriptor(
-            description="Path of the scenario YAML", read_only=True))
-        self.declare_parameter("algorithm", "fovppso", ParameterDescriptor(
-            description=f"Planner: one of {', '.join(PLANNERS)}"))
-        self.declare_parameter("seed", 0, ParameterDescriptor(description="Seed of the optimizer (>= 0)"))
-        self.declare_parameter("n_waypoints", DEFAULT_WAYPOINTS, ParameterDescriptor(
-            description="Free waypoints per path (>= 1)"))
-        self.declare_parameter("n_particles", DEFAULT_PARTICLES, ParameterDescriptor(
-            description="Particles per UAV (>= 2)"))
-        self.declare_parameter("max_iterations", DEFAULT_ITERATIONS, ParameterDescriptor(
-            description="Optimizer iterations per UAV (>= 1)"))
-        self.declare_parameter("replan_iterations", DEFAULT_ITERATIONS // 2, ParameterDescriptor(
-            description="Optimizer iterations per UAV when replanning (>= 1)"))
-        self.declare_parameter("attempts", 3, ParameterDescriptor(
-            description="Optimizer runs per UAV at most, until its path is feasible (>= 1)"))
-        self.declare_parameter("replan_attempts", 1, ParameterDescriptor(
-            description="Optimizer runs per UAV at most when replanning (>= 1): a late plan is worse than a "
-                        "slightly worse one"))
-        self.declare_parameter("replan_on_threat", True, ParameterDescriptor(
-            description="Replan when the observed moving obstacle threatens the plan"))
-        self.declare_parameter("threat_check_period", 2.0, ParameterDescriptor(
-            description="Simulated seconds between threat checks (> 0)"))
-        self.declare_parameter("min_replan_interval", 20.0, ParameterDescriptor(
-            description="Simulated seconds between two threat-triggered replans (>= 0)"))
-        self.declare_parameter("replan_lead_factor", 1.5, ParameterDescriptor(
-            description="Free stepping: safety factor on the expected planning delay when replanning (>= 1)"))
-        self.declare_parameter("stepping", "lockstep", ParameterDescriptor(
-            description="lockstep (answers the world's observations, no wall-time input) | free", read_only=True))
-        self.declare_parameter("replan_latency", 10.0, ParameterDescriptor(
-            description="Lockstep: simulated seconds from a replan request to the new plan taking effect (> 0)"))
-        self.declare_parameter("safety_margin", 100.0, ParameterDescriptor(
-            description="Added to the UAV and obstacle safety distances when planning, m (>= 0): room for "
-                        "tracking errors, so that flown paths keep the scenario's d_safe", read_only=True))
-        self.declare_parameter("startup_state_wait", 3.0, ParameterDescriptor(
-            description="Wall seconds to wait for UAV states at start-up, to detect a mid-run restart (>= 0)",
-            read_only=True))
-        self.declare_parameter("progress_stride", 5, ParameterDescriptor(
-            description="Publish planner progress every N iterations (>= 1)"))
-        for method in METHODS:
-            self.declare_parameter(f"{method}_options", "", ParameterDescriptor(
-                description=f"Settings of the {method} optimizer as key=value,... (swarm_planner.optim)"))
-            parse_options(method, self.get_parameter(f"{method}_options").value)  # a bad file value stops here
+        declare_planner_parameters(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.lockstep = self.get_parameter("stepping").value == "lockstep"
         if self.get_parameter("stepping").value not in ("lockstep", "free"):
@@ -157,32 +113,10 @@ class PlannerNode(Node):
 
     # parameters
     def _on_set_parameters(self, params: list) -> SetParametersResult:
-        rules = {
-            "algorithm": lambda v: v in PLANNERS,
-            "seed": lambda v: isinstance(v, int) and v >= 0,
-            "n_waypoints": lambda v: isinstance(v, int) and v >= 1,
-            "n_particles": lambda v: isinstance(v, int) and v >= 2,
-            "max_iterations": lambda v: isinstance(v, int) and v >= 1,
-            "replan_iterations": lambda v: isinstance(v, int) and v >= 1,
-            "attempts": lambda v: isinstance(v, int) and v >= 1,
-            "replan_attempts": lambda v: isinstance(v, int) and v >= 1,
-            "threat_check_period": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v > 0,
-            "min_replan_interval": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v >= 0,
-            "replan_lead_factor": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v >= 1,
-            "replan_latency": lambda v: isinstance(v, (int, float)) and math.isfinite(v) and v > 0,
-            "progress_stride": lambda v: isinstance(v, int) and v >= 1,
-        }
         for param in params:
-            method = param.name.removesuffix("_options")
-            if method in METHODS:
-                try:
-                    parse_options(method, param.value if isinstance(param.value, str) else "=")
-                except ValueError as error:
-                    return SetParametersResult(successful=False, reason=f"invalid value for {param.name}: {error}")
-            rule = rules.get(param.name)
-            if rule is not None and not rule(param.value):
-                return SetParametersResult(successful=False,
-                                           reason=f"invalid value {param.value!r} for {param.name}")
+            reason = parameter_error(param.name, param.value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     def _param(self, name: str):
