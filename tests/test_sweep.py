@@ -67,6 +67,7 @@ def test_resume_reads_back_only_a_run_finished_with_the_same_settings(tmp_path):
     assert run_one(job, other_args, Queue(), stop)["failed"] == "not started (interrupted)"
     assert (folder / "run.json").exists()
     assert run_settings(job, other_args) != run_settings(job, args)
+    assert run_settings(job, parse_args([*base, "--agents-per-process", "1"])) != run_settings(job, parse_args(base))
 
 
 def test_planning_time_is_read_from_the_planner_log():

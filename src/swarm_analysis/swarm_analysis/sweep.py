@@ -2,12 +2,14 @@
 
     ./scripts/swarm sweep --scenario config/scenario2.yaml --algorithms pso,vppso,fovppso --seeds 30 \\
         [--jobs 2] [--first-seed 0] [--timeout SIM_S] [--rtf max|N] [--control-period S] \\
-        [--set NODE:NAME:=VALUE ...] [--resume] --out DIR
+        [--agents-per-process K] [--set NODE:NAME:=VALUE ...] [--resume] --out DIR
 
 Every (algorithm, seed) is one lockstep ``swarm_bringup.launcher run`` (planner, agents, world,
 replanning; the planner seed is the run's seed), ``--jobs`` at a time, each on its own
-ROS_DOMAIN_ID (``--domain-base`` + job slot, printed). Each run keeps its folder
-``DIR/runs/<algorithm>-seed<k>/`` (summary.json, logs). Per algorithm the sweep reports the
+ROS_DOMAIN_ID (``--domain-base`` + job slot, printed), with ``--agents-per-process`` agent
+nodes per process (default 25: scenario 2's 9 agents in one process fly it ~2.4x faster on 2 cores
+than 9 processes; a lockstep run's outcome does not depend on the layout). Each run keeps its
+folder ``DIR/runs/<algorithm>-seed<k>/`` (summary.json, logs). Per algorithm the sweep reports the
 success rate (every UAV at its goal, no collision), collisions, the distributions of the minimum
 separation and clearances, formation RMS error, flown length, replans and planning wall time
 (from the planner's log), with the two-sided Wilcoxon rank-sum p of FO-VPPSO against every other
@@ -47,6 +49,7 @@ from swarm_planner.mission import PLANNERS
 from world_sim.scenario import ScenarioError, load_scenario
 
 REFERENCE = "fovppso"
+AGENTS_PER_PROCESS = 25  # scenario 2 alone on 2 cores: 12.2x with its 9 agents in one process, 5.0x with 9
 MAX_DOMAIN_ID = 101  # the highest ROS_DOMAIN_ID that is safe on Linux (ephemeral port range)
 # metric: (summary key or derived name, label, unit); all compared with the rank-sum test
 METRICS = {
@@ -93,6 +96,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--timeout", type=positive_float, default=None, help="simulated s per run (launcher default)")
     parser.add_argument("--rtf", type=speed_factor, default=None, metavar="N|max", help="speed cap (default max)")
     parser.add_argument("--control-period", type=positive_float, default=None, help="lockstep control period, s")
+    parser.add_argument("--agents-per-process", type=positive_int, default=AGENTS_PER_PROCESS, metavar="K",
+                        help=f"agent nodes per process (default {AGENTS_PER_PROCESS})")
     parser.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="extra ROS parameter for every run (as for run)")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
@@ -111,7 +116,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def launcher_command(job: RunJob, args: argparse.Namespace, out: Path) -> list[str]:
     command = [sys.executable, "-m", "swarm_bringup.launcher", "run", str(args.scenario), "--algorithm",
-               job.algorithm, "--seed", str(job.seed), "--out", str(out)]
+               job.algorithm, "--seed", str(job.seed), "--agents-per-process", str(args.agents_per_process),
+               "--out", str(out)]
     for flag, value in (("--timeout", args.timeout), ("--control-period", args.control_period)):
         if value is not None:
             command += [flag, f"{value:g}"]
