@@ -1,4 +1,4 @@
-"""The launcher's monitor node: follows the UAV states of a run until it is over.
+"""The launcher's monitor node: follows the UAV states of a run (/swarm/states) until it is over.
 
 A run is over when every UAV has arrived or collided, when the simulated time passes the
 timeout, when a process died, or when the launcher got SIGINT/SIGTERM. The collected states are
@@ -20,7 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 
 import swarm_topics as topics
 from swarm_bringup.run_metrics import TraceBuilder, run_metrics
-from swarm_msgs.msg import FormationStatus, SwarmPlan, UavState
+from swarm_msgs.msg import FormationStatus, SwarmPlan, SwarmState
 from world_sim.messages import seconds_of
 from world_sim.scenario import Scenario
 from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED
@@ -43,16 +43,18 @@ class RunMonitor(Node):
         super().__init__("swarm_monitor")
         self.trace = TraceBuilder([int(i) for i in scenario.uav_ids])
         self.sim_time = 0.0
+        self.create_subscription(SwarmState, topics.SWARM_STATES, self._on_states, topics.CONTROL_QOS)
         for uav_id in scenario.uav_ids:
-            self.create_subscription(UavState, topics.uav_state(int(uav_id)), self._on_state, topics.CONTROL_QOS)
             self.create_subscription(FormationStatus, topics.uav_formation_status(int(uav_id)), self._on_formation,
                                      topics.STATUS_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
 
-    def _on_state(self, msg: UavState) -> None:
+    def _on_states(self, msg: SwarmState) -> None:
         stamp = seconds_of(msg.header.stamp)
         self.sim_time = max(self.sim_time, stamp)
-        self.trace.add_state(stamp, msg.uav_id, (msg.position.x, msg.position.y, msg.position.z), msg.mode)
+        for state in msg.states:
+            self.trace.add_state(stamp, state.uav_id, (state.position.x, state.position.y, state.position.z),
+                                 state.mode)
 
     def _on_formation(self, msg: FormationStatus) -> None:
         if np.isfinite(msg.formation_error):

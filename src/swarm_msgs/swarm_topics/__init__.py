@@ -82,6 +82,7 @@ CLOCK_QOS = QoSProfile(
 
 CLOCK = "/clock"
 PLAN = "/swarm/plan"
+SWARM_STATES = "/swarm/states"  # swarm_msgs/SwarmState: every UAV's state of one control instant in one message
 PLANNER_PROGRESS = "/swarm/planner_progress"
 PLANNER_SYNC = "/swarm/planner_sync"  # swarm_msgs/PlannerSync: the planner's answers to obstacle observations
 REPLAN_SERVICE = "/swarm/replan"
@@ -98,7 +99,8 @@ def uav_namespace(uav_id: int) -> str:
 
 
 def uav_state(uav_id: int) -> str:
-    """swarm_msgs/UavState of one UAV (world_sim -> agents, planner)."""
+    """swarm_msgs/UavState of one UAV (world_sim -> single agents, recorders, foreign nodes; published while
+    someone subscribes: the swarm's own nodes take SWARM_STATES)."""
     return f"{uav_namespace(uav_id)}/state"
 
 

@@ -35,7 +35,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 import swarm_topics as topics
-from swarm_msgs.msg import ObstacleSet, PlannerProgress, PlannerSync, UavState
+from swarm_msgs.msg import ObstacleSet, PlannerProgress, PlannerSync, SwarmState, UavState
 from swarm_msgs.msg import SwarmPlan as SwarmPlanMsg
 from swarm_planner.mission import TimedPath
 from swarm_planner.optim import METHODS, parse_options
@@ -100,10 +100,9 @@ class PlannerNode(Node):
         self.progress_pub = self.create_publisher(PlannerProgress, topics.PLANNER_PROGRESS, topics.PROGRESS_QOS)
         self.sync_pub = self.create_publisher(PlannerSync, topics.PLANNER_SYNC, topics.CONTROL_QOS)
         # best effort: the states only guard free-mode replans and detect a mid-run restart (dropped in
-        # lockstep once the first plan is out: they would cost a callback per UAV and control instant)
+        # lockstep once the first plan is out: they would cost a callback per control instant)
         self.state_subscriptions = [
-            self.create_subscription(UavState, topics.uav_state(uav_id), self._on_state, topics.TELEMETRY_QOS)
-            for uav_id in self.ids]
+            self.create_subscription(SwarmState, topics.SWARM_STATES, self._on_swarm_state, topics.TELEMETRY_QOS)]
         self.create_subscription(ObstacleSet, topics.OBSTACLES, self._on_obstacles, topics.CONTROL_QOS)
         self.create_service(Trigger, topics.REPLAN_SERVICE, self._on_replan_request)
         self.planning = PlanningProcess()
@@ -123,6 +122,10 @@ class PlannerNode(Node):
         return self.get_parameter(name).value
 
     # inputs
+    def _on_swarm_state(self, msg: SwarmState) -> None:
+        for state in msg.states:
+            self._on_state(state)
+
     def _on_state(self, msg: UavState) -> None:
         values = (msg.position.x, msg.position.y, msg.position.z, msg.velocity.x, msg.velocity.y, msg.velocity.z)
         if msg.uav_id not in self.path_pubs or not all(math.isfinite(v) for v in values):

@@ -1,6 +1,12 @@
 """world_sim node: integrates the swarm, publishes /clock, states, odometry, obstacles, safety
 events and RViz markers; takes acceleration commands from the agents.
 
+The states of a control instant go out as one swarm_msgs/SwarmState on /swarm/states (taken by the
+run monitor, the planner and the agent groups) and, while someone subscribes to it, as the
+swarm_msgs/UavState of each UAV on /uavN/state (single agents, recorders, foreign nodes, the
+``ros2`` CLI); nav_msgs/Odometry likewise only while subscribed. Publishing is most of the
+control loop's CPU (measured), and a message nobody takes costs it all the same.
+
 The simulated clock stays at 0 until the plan is on /swarm/plan and every UAV's agent has sent
 a command (``wait_for_agents``), so runs start the same way however long start-up takes; until
 then the states of t = 0 are republished every ``heartbeat_period`` (a heartbeat for late joiners;
@@ -44,7 +50,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 import swarm_topics as topics
-from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmEvent, SwarmPlan, UavState
+from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmEvent, SwarmPlan, SwarmState, UavState
 from world_sim import markers
 from world_sim.dynamics import FixedWingParams, make_model
 from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
@@ -126,6 +132,7 @@ class WorldNode(Node):
         self.flown: list[list[np.ndarray]] = [[] for _ in self.ids]
 
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, topics.CLOCK_QOS)
+        self.swarm_state_pub = self.create_publisher(SwarmState, topics.SWARM_STATES, topics.CONTROL_QOS)
         self.state_pubs = [self.create_publisher(UavState, topics.uav_state(i), topics.CONTROL_QOS)
                            for i in self.ids]
         self.odom_pubs = [self.create_publisher(Odometry, topics.uav_odom(i), topics.TELEMETRY_QOS)
@@ -242,15 +249,17 @@ class WorldNode(Node):
         return self.sim.all_done or (self.end_time > 0 and self.sim.time >= self.end_time - 1e-9)
 
     def _subscribers_ready(self) -> bool:
-        """Every awaited node (start_after_subscribers) subscribes to every UAV state topic."""
+        """Every awaited node (start_after_subscribers) subscribes to /swarm/states or to every UAV state topic."""
         if not self.awaited_subscribers:
             return True
-        for uav_id in self.ids:
-            names = {info.node_name for info in self.get_subscriptions_info_by_topic(topics.uav_state(uav_id))}
-            if not self.awaited_subscribers <= names:
-                return False
+        per_uav = self.awaited_subscribers - self._subscriber_names(topics.SWARM_STATES)
+        if any(per_uav - self._subscriber_names(topics.uav_state(uav_id)) for uav_id in self.ids):
+            return False
         self.awaited_subscribers = set()
         return True
+
+    def _subscriber_names(self, topic: str) -> set[str]:
+        return {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
 
     @property
     def started(self) -> bool:
@@ -356,20 +365,25 @@ class WorldNode(Node):
         odometry = self.sim.time >= self._next_odometry_time - 1e-9
         if odometry:
             self._next_odometry_time = self.sim.time + self.odometry_period
+        swarm = SwarmState()
+        swarm.header.stamp = stamp
+        swarm.header.frame_id = "world"
         for index, uav_id in enumerate(self.ids):
             state = UavState(uav_id=uav_id, heading=float(heading[index]),
                              flight_path_angle=float(path_angle[index]), airspeed=float(speed[index]),
                              mode=int(self.sim.modes[index]), plan_id=plan_id)
-            state.header.stamp = stamp
-            state.header.frame_id = "world"
+            state.header = swarm.header
             state.position.x, state.position.y, state.position.z = map(float, positions[index])
             state.velocity.x, state.velocity.y, state.velocity.z = map(float, velocities[index])
-            self.state_pubs[index].publish(state)
-            if odometry:
+            swarm.states.append(state)
+            if self.state_pubs[index].get_subscription_count():
+                self.state_pubs[index].publish(state)
+            if odometry and self.odom_pubs[index].get_subscription_count():
                 self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
             flown = self.flown[index]
             if not flown or np.linalg.norm(positions[index] - flown[-1]) > markers.FLOWN_PATH_SPACING:
                 flown.append(positions[index].copy())
+        self.swarm_state_pub.publish(swarm)
 
     def _publish_obstacles(self, stamp: Time) -> None:
         msg = ObstacleSet(static_obstacles=static_obstacle_msgs(self.scenario.static_obstacles),
