@@ -265,7 +265,8 @@ def test_pure_helpers():
 
     graph = [("/uav3/state", ["swarm_msgs/msg/UavState"]), ("/rosout", ["rcl_interfaces/msg/Log"]),
              ("/world/markers", ["visualization_msgs/msg/MarkerArray"]), ("/clock", ["rosgraph_msgs/msg/Clock"]),
-             ("/swarm/odd", ["std_msgs/msg/String", "std_msgs/msg/Int32"])]
+             ("/swarm/odd", ["std_msgs/msg/String", "std_msgs/msg/Int32"]),
+             ("/swarm/states", ["swarm_msgs/msg/SwarmState"])]  # (the /uavN/state messages again)
     assert forwardable_topics(graph, re.compile(TOPIC_PATTERN), known=["/clock"]) == [
         ("/uav3/state", "swarm_msgs/msg/UavState"), ("/world/markers", "visualization_msgs/msg/MarkerArray")]
     schema = ros2msg_schema(get_typestore(Stores.ROS2_JAZZY), "nav_msgs/msg/Path")
