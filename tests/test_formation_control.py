@@ -123,22 +123,21 @@ def test_beyond_the_flown_margin_the_formation_degrades(straight_paths):
     assert errors[0.5] < 0.01 and errors[1.2] > 10.0  # settled to sub-mm against a growing oscillation
 
 
-class _SubscriptionRecorder:
-    def __init__(self):
-        self.subscriptions = []
-
-    def create_subscription(self, msg_type, topic, callback, qos):
-        self.subscriptions.append((msg_type, topic, callback))
-
-
 def test_grouped_agents_share_one_subscription_per_state_topic():
     from swarm_msgs.msg import UavState
     from uav_agent.agent_node import StateRouter
 
-    router, first, second, seen = StateRouter(), _SubscriptionRecorder(), _SubscriptionRecorder(), []
-    router.listen(first, 0, lambda sample: seen.append(("own", sample)), batched=False)
-    router.listen(second, 0, lambda sample: seen.append(("follower", sample)), batched=False)
-    router.listen(second, 1, lambda sample: seen.append(("own 1", sample)), batched=False)
+    class Recorder:
+        def __init__(self):
+            self.subscriptions = []
+
+        def create_subscription(self, msg_type, topic, callback, qos):
+            self.subscriptions.append((msg_type, topic, callback))
+
+    router, first, second, seen = StateRouter(), Recorder(), Recorder(), []
+    router.listen(first, 0, lambda sample: seen.append(("own", sample)))
+    router.listen(second, 0, lambda sample: seen.append(("follower", sample)))
+    router.listen(second, 1, lambda sample: seen.append(("own 1", sample)))
     assert [topic for _, topic, _ in first.subscriptions] == ["/uav0/state"]
     assert [topic for _, topic, _ in second.subscriptions] == ["/uav1/state"]
     msg = UavState(uav_id=0, mode=1, plan_id=2)
@@ -146,19 +145,3 @@ def test_grouped_agents_share_one_subscription_per_state_topic():
     first.subscriptions[0][2](msg)
     assert [who for who, _ in seen] == ["own", "follower"] and seen[0][1] is seen[1][1]
     assert seen[0][1].uav_id == 0 and seen[0][1].plan_id == 2 and seen[0][1].position.tolist() == [5.0, 0.0, 0.0]
-
-
-def test_grouped_agents_take_the_swarm_states_with_one_subscription():
-    from swarm_msgs.msg import SwarmState, UavState
-    from uav_agent.agent_node import StateRouter
-
-    router, first, second, seen = StateRouter(), _SubscriptionRecorder(), _SubscriptionRecorder(), []
-    router.listen(first, 0, lambda sample: seen.append(("own 0", sample)), batched=True)
-    router.listen(second, 0, lambda sample: seen.append(("follower", sample)), batched=True)
-    router.listen(second, 1, lambda sample: seen.append(("own 1", sample)), batched=True)
-    assert [topic for _, topic, _ in first.subscriptions + second.subscriptions] == ["/swarm/states"]
-    states = SwarmState(states=[UavState(uav_id=1, plan_id=3), UavState(uav_id=7), UavState(uav_id=0, plan_id=3)])
-    states.states[2].position.y = 4.0
-    first.subscriptions[0][2](states)
-    assert [who for who, _ in seen] == ["own 1", "own 0", "follower"]  # UAV 7: nobody here listens
-    assert seen[1][1] is seen[2][1] and seen[1][1].position.tolist() == [0.0, 4.0, 0.0]

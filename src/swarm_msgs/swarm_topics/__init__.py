@@ -99,8 +99,8 @@ def uav_namespace(uav_id: int) -> str:
 
 
 def uav_state(uav_id: int) -> str:
-    """swarm_msgs/UavState of one UAV (world_sim -> single agents, recorders, foreign nodes; published while
-    someone subscribes: the swarm's own nodes take SWARM_STATES)."""
+    """swarm_msgs/UavState of one UAV (world_sim -> agents, recorders, foreign nodes; published while someone
+    subscribes: the monitor and the planner take SWARM_STATES)."""
     return f"{uav_namespace(uav_id)}/state"
 
 

@@ -1,10 +1,7 @@
 """agent node: one UAV's formation controller under /uavN (thin wrapper over FormationAgent).
 
-Subscribes to the swarm plan (its own path and the neighbours' references) and to the states it
-uses: its own, its graph neighbours' and, for a follower with the reference ``leader``, the
-leader's (``state_input: swarm_states``, default: all of them from the world's one message per
-control instant on /swarm/states; ``swarm``: each from /uavN/state, for a world that publishes
-only those);
+Subscribes to the swarm plan (its own path and the neighbours' references), its own state, its
+graph neighbours' states and, for a follower with the reference ``leader``, the leader's state;
 publishes the commanded acceleration (/uavN/cmd_accel, stamped with the state it answers) once
 per own-state stamp, and its formation status. With no own state for
 ``state_timeout`` wall seconds (world gone) it holds: it reports MODE_HOLDING until states return.
@@ -17,8 +14,8 @@ at the first own state that names it (the world decides the instant); a repeated
 world's start-up heartbeat) gets the same command again.
 
 ``agent_node --group 0,1,2 --ros-args ...`` runs several agents in one process and executor
-(one DDS participant), for large swarms; each keeps its own node name /uavN/agent, and the states
-are subscribed once per process (StateRouter).
+(one DDS participant), for large swarms; each keeps its own node name /uavN/agent, and each state
+topic is subscribed once per process (StateRouter).
 
 Standard interfaces (``state_input: odometry``): the own and the neighbours' states come from
 nav_msgs/Odometry on /uavN/odom (remappable with ``--ros-args -r /uav3/odom:=/robot3/odom``):
@@ -50,7 +47,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 import swarm_topics as topics
-from swarm_msgs.msg import FormationStatus, SwarmPlan, SwarmState, UavState
+from swarm_msgs.msg import FormationStatus, SwarmPlan, UavState
 from uav_agent.agent_core import FormationAgent, LinkSettings
 from uav_agent.consensus_cli import ConfigError, load_config
 from uav_agent.frames import body_to_world
@@ -82,7 +79,7 @@ def _xyz(vector) -> np.ndarray:
     return np.array([vector.x, vector.y, vector.z])
 
 
-STATE_INPUTS = ("swarm_states", "swarm", "odometry")
+STATE_INPUTS = ("swarm", "odometry")
 
 
 @dataclass(frozen=True)
@@ -111,40 +108,29 @@ class StateSample:
 
 
 class StateRouter:
-    """The state subscriptions of all the agents of one process (``--group``), made once.
+    """One subscription per /uavN/state topic for all the agents of one process (``--group``).
 
-    ``state_input: swarm_states``: one subscription to /swarm/states (every UAV's state of a
-    control instant in one message) for the whole process. ``swarm``: one per /uavN/state topic
-    that an agent of the process listens to. In a chain with the leader reference, each state is
-    wanted by its own agent, two neighbours and (the leader's) every follower; either way each
-    state is converted once and handed to every agent of the process that listens to that UAV.
+    In a chain with the leader reference, each state is wanted by its own agent, two neighbours
+    and (the leader's) every follower; with 25 agents per process that was ~4 subscriptions,
+    deliveries and conversions per state. Here each message is converted once and handed to
+    every agent of the process that listens to that UAV.
     """
 
     def __init__(self) -> None:
         self.handlers: dict[int, list[Callable[[StateSample], None]]] = {}
-        self.batched = False
 
-    def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None], batched: bool) -> None:
+    def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None]) -> None:
         """``handler`` gets every state of ``uav_id`` (the first listener's node holds the subscription)."""
-        if batched and not self.batched:
-            self.batched = True
-            node.create_subscription(SwarmState, topics.SWARM_STATES, self._dispatch_all, topics.CONTROL_QOS)
         if uav_id not in self.handlers:
             self.handlers[uav_id] = []
-            if not batched:
-                node.create_subscription(UavState, topics.uav_state(uav_id),
-                                         lambda msg, uav_id=uav_id: self._dispatch(uav_id, msg), topics.CONTROL_QOS)
+            node.create_subscription(UavState, topics.uav_state(uav_id),
+                                     lambda msg, uav_id=uav_id: self._dispatch(uav_id, msg), topics.CONTROL_QOS)
         self.handlers[uav_id].append(handler)
 
     def _dispatch(self, uav_id: int, msg: UavState) -> None:
         sample = StateSample.from_state(msg)
         for handler in self.handlers[uav_id]:
             handler(sample)
-
-    def _dispatch_all(self, msg: SwarmState) -> None:
-        for state in msg.states:
-            if state.uav_id in self.handlers:
-                self._dispatch(state.uav_id, state)
 
 
 class AgentNode(Node):
@@ -169,10 +155,9 @@ class AgentNode(Node):
                         "(reproducible lockstep runs); false: as soon as the own state is there"))
         self.declare_parameter("sync_timeout", 1.0, ParameterDescriptor(
             description="Wall seconds to wait for the neighbours' states and the plan in force (> 0)"))
-        self.declare_parameter("state_input", "swarm_states", ParameterDescriptor(
-            description="Where states come from: swarm_states (swarm_msgs/SwarmState on /swarm/states) | swarm "
-                        "(swarm_msgs/UavState on /uavN/state) | odometry (nav_msgs/Odometry on /uavN/odom)",
-            read_only=True))
+        self.declare_parameter("state_input", "swarm", ParameterDescriptor(
+            description="Where states come from: swarm (swarm_msgs/UavState on /uavN/state) | odometry "
+                        "(nav_msgs/Odometry on /uavN/odom)", read_only=True))
         self.declare_parameter("world_frame", "world", ParameterDescriptor(
             description="Odometry input: the header frame_id states must be given in ('' accepts any)",
             read_only=True))
@@ -212,11 +197,15 @@ class AgentNode(Node):
         self.velocity_pub = self.create_publisher(TwistStamped, topics.uav_velocity_command(self.uav_id),
                                                   topics.CONTROL_QOS) \
             if self.get_parameter("velocity_setpoint").value else None
-        router = router or StateRouter()
+        router = router if self.state_input == "swarm" else None
         for uav_id in (self.uav_id, *self.agent.input_ids):
             handle = self._on_own_state if uav_id == self.uav_id else self._on_neighbour_state
-            if self.state_input != "odometry":
-                router.listen(self, uav_id, handle, batched=self.state_input == "swarm_states")
+            if router is not None:
+                router.listen(self, uav_id, handle)
+            elif self.state_input == "swarm":
+                self.create_subscription(UavState, topics.uav_state(uav_id),
+                                         lambda msg, handle=handle: handle(StateSample.from_state(msg)),
+                                         topics.CONTROL_QOS)
             else:
                 self.create_subscription(Odometry, topics.uav_odom(uav_id),
                                          lambda msg, uav_id=uav_id, handle=handle: self._on_odometry(uav_id, msg,

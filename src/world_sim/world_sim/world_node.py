@@ -2,10 +2,10 @@
 events and RViz markers; takes acceleration commands from the agents.
 
 The states of a control instant go out as one swarm_msgs/SwarmState on /swarm/states (taken by the
-run monitor, the planner and the agent groups) and, while someone subscribes to it, as the
-swarm_msgs/UavState of each UAV on /uavN/state (single agents, recorders, foreign nodes, the
-``ros2`` CLI); nav_msgs/Odometry likewise only while subscribed. Publishing is most of the
-control loop's CPU (measured), and a message nobody takes costs it all the same.
+run monitor and the planner) and, while someone subscribes to it, as the swarm_msgs/UavState of
+each UAV on /uavN/state (the agents, recorders, foreign nodes, the ``ros2`` CLI); nav_msgs/Odometry
+likewise only while subscribed. Publishing is most of the control loop's CPU (measured), and a
+message nobody takes costs it all the same.
 
 The simulated clock stays at 0 until the plan is on /swarm/plan and every UAV's agent has sent
 a command (``wait_for_agents``), so runs start the same way however long start-up takes; until
