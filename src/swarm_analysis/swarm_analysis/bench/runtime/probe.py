@@ -51,7 +51,7 @@ def probe_main(argv: list[str]) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     import swarm_topics as topics
-    from swarm_msgs.msg import FormationStatus, SwarmState, UavState
+    from swarm_msgs.msg import FormationStatus, UavState
 
     stop = {"flag": False}
 
@@ -112,13 +112,9 @@ def probe_main(argv: list[str]) -> int:
                          "dropped_stale": msg.dropped_stale, "dropped_injected_loss": msg.dropped_injected_loss,
                          "plans_rejected": msg.plans_rejected}
 
-    def on_states(msg: SwarmState) -> None:
-        for state in msg.states:
-            if state.uav_id in seen:
-                on_state(state, state.uav_id)
-
-    node.create_subscription(SwarmState, topics.SWARM_STATES, on_states, topics.TELEMETRY_QOS)
     for uav in args.uavs:
+        node.create_subscription(UavState, topics.uav_state(uav), lambda m, u=uav: on_state(m, u),
+                                 topics.TELEMETRY_QOS)
         node.create_subscription(AccelStamped, topics.uav_command(uav), lambda m, u=uav: on_command(m, u),
                                  topics.TELEMETRY_QOS)
     for uav in args.status_uavs:
