@@ -216,6 +216,30 @@ def test_runtime_parameter_changes_are_validated():
 
 
 @pytest.mark.ros
+def test_the_world_drops_malformed_swarm_commands_and_takes_the_rest():
+    import rclpy
+    from geometry_msgs.msg import Vector3
+
+    from swarm_msgs.msg import SwarmCommand
+    from world_sim.world_node import WorldNode
+
+    rclpy.init(args=["--ros-args", "-p", f"scenario:={REPO / 'config' / 'scenario1.yaml'}"])
+    try:
+        node = WorldNode()
+        node.gate.current_ns = 0
+        node._on_swarm_command(SwarmCommand(uav_ids=[1, 2], accelerations=[Vector3(x=1.0)]))  # lengths differ
+        assert node.malformed_batches == 1 and not node.received.any()
+        node._on_swarm_command(SwarmCommand(uav_ids=[3, 42, 5], accelerations=[
+            Vector3(z=2.0), Vector3(z=1.0), Vector3(x=float("nan"))]))  # 42 unknown, UAV 5's command not finite
+        assert node.unknown_commands == 1
+        assert node.received.nonzero()[0].tolist() == [3] and node.received_commands[3].tolist() == [0.0, 0.0, 2.0]
+        assert node.gate.command_ns[3] == 0 and node.gate.command_ns[5] == -1
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+
+
+@pytest.mark.ros
 def test_planner_rejects_bad_optimizer_options_at_runtime():
     import rclpy
     from rclpy.parameter import Parameter

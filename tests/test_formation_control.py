@@ -124,7 +124,7 @@ def test_beyond_the_flown_margin_the_formation_degrades(straight_paths):
 
 
 def test_grouped_agents_share_one_subscription_per_state_topic():
-    from swarm_msgs.msg import UavState
+    from swarm_msgs.msg import SwarmState, UavState
     from uav_agent.agent_node import StateRouter
 
     class Recorder:
@@ -135,9 +135,9 @@ def test_grouped_agents_share_one_subscription_per_state_topic():
             self.subscriptions.append((msg_type, topic, callback))
 
     router, first, second, seen = StateRouter(), Recorder(), Recorder(), []
-    router.listen(first, 0, lambda sample: seen.append(("own", sample)))
-    router.listen(second, 0, lambda sample: seen.append(("follower", sample)))
-    router.listen(second, 1, lambda sample: seen.append(("own 1", sample)))
+    router.listen(first, 0, lambda sample: seen.append(("own", sample)), batched=False)
+    router.listen(second, 0, lambda sample: seen.append(("follower", sample)), batched=False)
+    router.listen(second, 1, lambda sample: seen.append(("own 1", sample)), batched=False)
     assert [topic for _, topic, _ in first.subscriptions] == ["/uav0/state"]
     assert [topic for _, topic, _ in second.subscriptions] == ["/uav1/state"]
     msg = UavState(uav_id=0, mode=1, plan_id=2)
@@ -145,3 +145,51 @@ def test_grouped_agents_share_one_subscription_per_state_topic():
     first.subscriptions[0][2](msg)
     assert [who for who, _ in seen] == ["own", "follower"] and seen[0][1] is seen[1][1]
     assert seen[0][1].uav_id == 0 and seen[0][1].plan_id == 2 and seen[0][1].position.tolist() == [5.0, 0.0, 0.0]
+
+    # state_input swarm_states: one /swarm/states subscription for the process, each state to its listeners
+    router, node, seen = StateRouter(), Recorder(), []
+    for uav_id in (3, 4):
+        router.listen(node, uav_id, lambda sample, uav_id=uav_id: seen.append((uav_id, sample.uav_id)), batched=True)
+    router.listen(node, 3, lambda sample: seen.append(("neighbour of 4", sample.uav_id)), batched=True)
+    assert [(t, topic) for t, topic, _ in node.subscriptions] == [(SwarmState, "/swarm/states")]
+    node.subscriptions[0][2](SwarmState(states=[UavState(uav_id=i) for i in (2, 3, 4, 9)]))
+    assert seen == [(3, 3), ("neighbour of 4", 3), (4, 4)]
+
+
+def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():
+    from builtin_interfaces.msg import Time
+
+    from uav_agent.agent_node import CommandBatch
+
+    class Publisher:
+        def __init__(self):
+            self.sent = []
+
+        def publish(self, msg):
+            self.sent.append((msg.header.stamp.sec, list(msg.uav_ids), [a.z for a in msg.accelerations]))
+
+    class FakeNode:
+        def create_publisher(self, msg_type, topic, qos):
+            assert topic == "/swarm/commands"
+            return publisher
+
+    publisher, batch = Publisher(), CommandBatch()
+    for uav_id in (0, 1, 2):
+        batch.join(FakeNode(), uav_id)
+    batch.answer(0, Time(sec=1), (0.0, 0.0, 1.0))
+    batch.answer(2, Time(sec=1), None)  # arrived: answers without a command
+    assert publisher.sent == []  # UAV 1 has not answered t = 1 yet
+    batch.answer(1, Time(sec=1), (0.0, 0.0, 2.0))
+    assert publisher.sent == [(1, [0, 1], [1.0, 2.0])]
+    batch.answer(0, Time(sec=2), (0.0, 0.0, 3.0))
+    batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0))  # a newer stamp sends the older incomplete batch first
+    assert publisher.sent[1:] == [(2, [0], [3.0])]
+    batch.flush_stale(timeout=60.0)
+    assert len(publisher.sent) == 2  # not stale yet
+    batch.flush_stale(timeout=0.0)
+    assert publisher.sent[2:] == [(3, [1], [4.0])]
+    batch.answer(0, Time(sec=3), (0.0, 0.0, 5.0))
+    batch.answer(2, Time(sec=3), None)
+    assert publisher.sent[3:] == [(3, [0], [5.0])]
+    batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0))  # the world asks again (start-up heartbeat): sent again
+    assert publisher.sent[4:] == [(3, [1], [4.0])]

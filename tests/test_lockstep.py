@@ -24,7 +24,7 @@ from uav_agent.consensus_cli import load_config
 from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
 
 WALL_FIELDS = {"wall_time_s", "real_time_factor", "launcher_wall_time_s", "ros_domain_id", "bag", "scenario",
-               "requested_real_time_factor"}
+               "requested_real_time_factor", "agents_per_process", "agent_topics", "process_exit_codes"}  # (layout)
 SECOND = 1_000_000_000
 
 
@@ -186,7 +186,10 @@ def test_scenario1_with_loss_is_the_same_idle_loaded_capped_and_uncapped(tmp_pat
     assert idle[0]["samples"] == 401 and idle[0]["stepping"] == "lockstep" and idle[0]["control_period_s"] == 0.1
     assert idle[0]["stop_reason"] == "simulated-time timeout"
     assert_same_run(idle, run_recorded(tmp_path, "loaded", *args, hog=True))
-    assert_same_run(idle, run_recorded(tmp_path, "capped", *args, "--rtf", "5"))
+    # capped, and the 9 agents in one process on /swarm/states and /swarm/commands
+    capped = run_recorded(tmp_path, "capped", *args, "--rtf", "5", "--agents-per-process", "9")
+    assert capped[0]["agents_per_process"] == 9 and capped[0]["agent_topics"] == "swarm"
+    assert_same_run(idle, capped)
 
 
 @pytest.mark.ros

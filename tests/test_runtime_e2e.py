@@ -112,7 +112,7 @@ def test_thirty_uavs_in_agent_groups(tmp_path):
                                       "--algorithm", "straight")
     assert code == 0, output[-3000:]
     assert summary["all_goals_reached"] and len(summary["goals_reached"]) == 30
-    assert summary["agents_per_process"] == 10
+    assert summary["agents_per_process"] == 10 and summary["agent_topics"] == "swarm"
 
 
 def test_late_joiner_receives_the_plan_and_replan_service_answers(tmp_path):

@@ -12,6 +12,7 @@ find_package(nav_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/UavState.msg"
   "msg/SwarmState.msg"
+  "msg/SwarmCommand.msg"
   "msg/PathCost.msg"
   "msg/SwarmPlan.msg"
   "msg/PlannerProgress.msg"

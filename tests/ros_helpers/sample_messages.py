@@ -3,7 +3,8 @@ process and the checking test."""
 
 from __future__ import annotations
 
-from geometry_msgs.msg import PoseStamped
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped, Vector3
 from nav_msgs.msg import Path
 
 from swarm_msgs.msg import (
@@ -13,8 +14,11 @@ from swarm_msgs.msg import (
     ObstacleSet,
     PathCost,
     PlannerProgress,
+    PlannerSync,
+    SwarmCommand,
     SwarmEvent,
     SwarmPlan,
+    SwarmState,
     UavState,
 )
 
@@ -57,5 +61,11 @@ def sample_messages() -> dict[str, object]:
                              dropped_stale=3, dropped_injected_loss=4, plans_rejected=5)
     event = SwarmEvent(kind=SwarmEvent.KIND_UAV, uav_id=1, other_id=2, distance=450.0, threshold=500.0)
     event.position.x = 123.0
+    other = UavState(uav_id=8, mode=UavState.MODE_ARRIVED, plan_id=4)
+    swarm_state = SwarmState(states=[state, other])
+    swarm_state.header = state.header
+    command = SwarmCommand(uav_ids=[7, 8], accelerations=[Vector3(x=0.5, y=-1.25, z=2.0), Vector3(z=-9.5)])
+    command.header = state.header
+    sync = PlannerSync(replan_pending=True, pending_plan_id=5, effective_time=Time(sec=30, nanosec=250))
     return {"state": state, "plan": plan, "progress": progress, "obstacles": obstacles, "status": status,
-            "event": event, "cost": cost}
+            "event": event, "cost": cost, "swarm_state": swarm_state, "swarm_command": command, "sync": sync}

@@ -129,6 +129,11 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="lockstep control period in simulated s (default: swarm_params.yaml, 0.1)")
     parser.add_argument("--agents-per-process", type=positive_int, default=1, metavar="K",
                         help="run K agent nodes per process (one executor) for large swarms (default 1)")
+    parser.add_argument("--agent-topics", choices=("swarm", "uav"), default="swarm",
+                        help="topics of agents grouped by --agents-per-process: swarm (states from /swarm/states, "
+                             "one command message per process and instant on /swarm/commands) or uav "
+                             "(/uavN/state, /uavN/cmd_accel); a single agent always uses the per-UAV topics "
+                             "(default swarm)")
     parser.add_argument("--algorithm", choices=PLANNERS, default=None,
                         help="planner algorithm (default: config/swarm_params.yaml)")
     parser.add_argument("--seed", type=non_negative_int, default=None, help="planner seed")
@@ -295,8 +300,10 @@ def run(args: argparse.Namespace) -> int:
         planner += ["-p", f"algorithm:={args.algorithm}"]
     if args.seed is not None:
         planner += ["-p", f"seed:={args.seed}"]
-    agent = ["--params-file", str(args.params), "-p", f"formation_config:={args.formation.resolve()}",
-             *overrides.get("agent", [])]
+    agent_files = ["--params-file", str(args.params), "-p", f"formation_config:={args.formation.resolve()}"]
+    agent = [*agent_files, *overrides.get("agent", [])]
+    grouped = [*agent_files, *(["-p", "state_input:=swarm_states", "-p", "command_output:=swarm_commands"]
+                               if args.agent_topics == "swarm" else []), *overrides.get("agent", [])]
     interrupted = {"signal": None}
 
     def on_signal(signum: int, _frame: object) -> None:
@@ -323,7 +330,7 @@ def run(args: argparse.Namespace) -> int:
                                 [*agent, "-r", f"__ns:=/uav{group[0]}", "-p", f"uav_id:={group[0]}"])
             else:
                 processes.start(f"agents{group[0]}-{group[-1]}", "uav_agent.agent_node",
-                                agent, extra=["--group", ",".join(map(str, group))])
+                                grouped, extra=["--group", ",".join(map(str, group))])
         outcome = monitor_run(scenario, processes, timeout=timeout,
                               real_time_factor=args.rtf, interrupted=interrupted,
                               startup_timeout=args.startup_timeout, graph=graph)
@@ -336,7 +343,8 @@ def run(args: argparse.Namespace) -> int:
     wall = time.monotonic() - began
     summary = outcome.summary
     summary.update({"scenario": str(args.scenario), "ros_domain_id": env["ROS_DOMAIN_ID"],
-                    "agents_per_process": args.agents_per_process, "requested_real_time_factor": speed,
+                    "agents_per_process": args.agents_per_process, "agent_topics": args.agent_topics,
+                    "requested_real_time_factor": speed,
                     "stepping": args.stepping, "control_period_s": control_period(args) if args.stepping == "lockstep"
                     else None,
                     "discovery": "server" if via_server else env["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower(),

@@ -83,6 +83,7 @@ CLOCK_QOS = QoSProfile(
 CLOCK = "/clock"
 PLAN = "/swarm/plan"
 SWARM_STATES = "/swarm/states"  # swarm_msgs/SwarmState: every UAV's state of one control instant in one message
+SWARM_COMMANDS = "/swarm/commands"  # swarm_msgs/SwarmCommand: one agent process's commands of one instant
 PLANNER_PROGRESS = "/swarm/planner_progress"
 PLANNER_SYNC = "/swarm/planner_sync"  # swarm_msgs/PlannerSync: the planner's answers to obstacle observations
 REPLAN_SERVICE = "/swarm/replan"
@@ -100,7 +101,7 @@ def uav_namespace(uav_id: int) -> str:
 
 def uav_state(uav_id: int) -> str:
     """swarm_msgs/UavState of one UAV (world_sim -> agents, recorders, foreign nodes; published while someone
-    subscribes: the monitor and the planner take SWARM_STATES)."""
+    subscribes: the monitor, the planner and grouped agents take SWARM_STATES)."""
     return f"{uav_namespace(uav_id)}/state"
 
 
@@ -115,7 +116,8 @@ def uav_path(uav_id: int) -> str:
 
 
 def uav_command(uav_id: int) -> str:
-    """geometry_msgs/AccelStamped commanded acceleration of one UAV (agent -> world_sim)."""
+    """geometry_msgs/AccelStamped commanded acceleration of one UAV (agent -> world_sim; grouped agents
+    with ``command_output: swarm_commands`` send SWARM_COMMANDS instead)."""
     return f"{uav_namespace(uav_id)}/cmd_accel"
 
 

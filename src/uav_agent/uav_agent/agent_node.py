@@ -14,8 +14,15 @@ at the first own state that names it (the world decides the instant); a repeated
 world's start-up heartbeat) gets the same command again.
 
 ``agent_node --group 0,1,2 --ros-args ...`` runs several agents in one process and executor
-(one DDS participant), for large swarms; each keeps its own node name /uavN/agent, and each state
-topic is subscribed once per process (StateRouter).
+(one DDS participant), for large swarms; each keeps its own node name /uavN/agent, and the states
+are subscribed once per process (StateRouter). For large swarms the process can also trade the
+per-UAV topics for the world's batched ones (the per-message cost of DDS is most of the control
+loop's CPU): ``state_input: swarm_states`` takes every state of a control instant from one
+swarm_msgs/SwarmState on /swarm/states, and ``command_output: swarm_commands`` sends the
+process's commands of one state stamp as one swarm_msgs/SwarmCommand on /swarm/commands, once
+every agent of the process has answered that stamp (CommandBatch; a batch still incomplete
+``sync_timeout`` wall seconds after its first command goes out as it is). The launcher uses both
+for grouped agents; a single agent keeps the per-UAV topics (the standard interface).
 
 Standard interfaces (``state_input: odometry``): the own and the neighbours' states come from
 nav_msgs/Odometry on /uavN/odom (remappable with ``--ros-args -r /uav3/odom:=/robot3/odom``):
@@ -39,7 +46,7 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import AccelStamped, TwistStamped
+from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -47,7 +54,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 import swarm_topics as topics
-from swarm_msgs.msg import FormationStatus, SwarmPlan, UavState
+from swarm_msgs.msg import FormationStatus, SwarmCommand, SwarmPlan, SwarmState, UavState
 from uav_agent.agent_core import FormationAgent, LinkSettings
 from uav_agent.consensus_cli import ConfigError, load_config
 from uav_agent.frames import body_to_world
@@ -79,7 +86,8 @@ def _xyz(vector) -> np.ndarray:
     return np.array([vector.x, vector.y, vector.z])
 
 
-STATE_INPUTS = ("swarm", "odometry")
+STATE_INPUTS = ("swarm", "swarm_states", "odometry")
+COMMAND_OUTPUTS = ("uav", "swarm_commands")
 
 
 @dataclass(frozen=True)
@@ -108,23 +116,29 @@ class StateSample:
 
 
 class StateRouter:
-    """One subscription per /uavN/state topic for all the agents of one process (``--group``).
+    """The state subscriptions of all the agents of one process (``--group``), made once.
 
-    In a chain with the leader reference, each state is wanted by its own agent, two neighbours
-    and (the leader's) every follower; with 25 agents per process that was ~4 subscriptions,
-    deliveries and conversions per state. Here each message is converted once and handed to
-    every agent of the process that listens to that UAV.
+    ``state_input: swarm``: one subscription per /uavN/state topic that an agent of the process
+    listens to; ``swarm_states``: one subscription to /swarm/states for the whole process. In a
+    chain with the leader reference, each state is wanted by its own agent, two neighbours and
+    (the leader's) every follower: either way each state is converted once and handed to every
+    agent of the process that listens to that UAV.
     """
 
     def __init__(self) -> None:
         self.handlers: dict[int, list[Callable[[StateSample], None]]] = {}
+        self.batched = False
 
-    def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None]) -> None:
+    def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None], batched: bool) -> None:
         """``handler`` gets every state of ``uav_id`` (the first listener's node holds the subscription)."""
+        if batched and not self.batched:
+            self.batched = True
+            node.create_subscription(SwarmState, topics.SWARM_STATES, self._dispatch_all, topics.CONTROL_QOS)
         if uav_id not in self.handlers:
             self.handlers[uav_id] = []
-            node.create_subscription(UavState, topics.uav_state(uav_id),
-                                     lambda msg, uav_id=uav_id: self._dispatch(uav_id, msg), topics.CONTROL_QOS)
+            if not batched:
+                node.create_subscription(UavState, topics.uav_state(uav_id),
+                                         lambda msg, uav_id=uav_id: self._dispatch(uav_id, msg), topics.CONTROL_QOS)
         self.handlers[uav_id].append(handler)
 
     def _dispatch(self, uav_id: int, msg: UavState) -> None:
@@ -132,11 +146,68 @@ class StateRouter:
         for handler in self.handlers[uav_id]:
             handler(sample)
 
+    def _dispatch_all(self, msg: SwarmState) -> None:
+        for state in msg.states:
+            if state.uav_id in self.handlers:
+                self._dispatch(state.uav_id, state)
+
+
+class CommandBatch:
+    """The commands of all the agents of one process with ``command_output: swarm_commands``.
+
+    Each agent reports every own-state stamp it has answered (with its command, or None when it
+    has none: arrived, no plan yet). The batch of a stamp is published as one SwarmCommand once
+    every member has answered that stamp or a later one; a member's newer stamp first sends an
+    older incomplete batch, and :meth:`flush_stale` sends one older than ``timeout`` wall s.
+    """
+
+    def __init__(self) -> None:
+        self.members: dict[int, int] = {}  # uav_id -> newest stamp answered, ns
+        self.publisher = None
+        self.stamp: Time | None = None
+        self.stamp_ns = -1
+        self.since = 0.0
+        self.commands: dict[int, tuple[float, float, float]] = {}
+
+    def join(self, node: Node, uav_id: int) -> None:
+        """``uav_id``'s agent answers through this batch (the first member's node publishes)."""
+        if self.publisher is None:
+            self.publisher = node.create_publisher(SwarmCommand, topics.SWARM_COMMANDS, topics.CONTROL_QOS)
+        self.members[uav_id] = -1
+
+    def answer(self, uav_id: int, stamp: Time, acceleration: tuple[float, float, float] | None) -> None:
+        """``uav_id`` answered the state of ``stamp`` (a repeated stamp: the world asks again)."""
+        stamp_ns = _nanoseconds(stamp)
+        if stamp_ns != self.stamp_ns:
+            self.flush()
+            self.stamp, self.stamp_ns, self.since = stamp, stamp_ns, time.monotonic()
+        self.members[uav_id] = max(self.members[uav_id], stamp_ns)
+        if acceleration is not None:
+            self.commands[uav_id] = acceleration
+        if min(self.members.values()) >= stamp_ns:
+            self.flush()
+
+    def flush(self) -> None:
+        """Publish the pending commands (if any) as one message."""
+        if self.commands:
+            msg = SwarmCommand(uav_ids=list(self.commands))
+            msg.header.stamp = self.stamp
+            msg.header.frame_id = "world"
+            msg.accelerations = [Vector3(x=x, y=y, z=z) for x, y, z in self.commands.values()]
+            self.publisher.publish(msg)
+        self.commands = {}
+
+    def flush_stale(self, timeout: float) -> None:
+        """Send a batch that waited ``timeout`` wall s for its missing members as it is."""
+        if self.commands and time.monotonic() - self.since > timeout:
+            self.flush()
+
 
 class AgentNode(Node):
     """ROS wrapper of one FormationAgent."""
 
-    def __init__(self, uav_id: int | None = None, router: StateRouter | None = None) -> None:
+    def __init__(self, uav_id: int | None = None, router: StateRouter | None = None,
+                 batch: CommandBatch | None = None) -> None:
         namespace = topics.uav_namespace(uav_id) if uav_id is not None else None
         overrides = [Parameter("uav_id", value=uav_id)] if uav_id is not None else []
         super().__init__("agent", **({"namespace": namespace} if namespace else {}),
@@ -156,8 +227,12 @@ class AgentNode(Node):
         self.declare_parameter("sync_timeout", 1.0, ParameterDescriptor(
             description="Wall seconds to wait for the neighbours' states and the plan in force (> 0)"))
         self.declare_parameter("state_input", "swarm", ParameterDescriptor(
-            description="Where states come from: swarm (swarm_msgs/UavState on /uavN/state) | odometry "
-                        "(nav_msgs/Odometry on /uavN/odom)", read_only=True))
+            description="Where states come from: swarm (swarm_msgs/UavState on /uavN/state) | swarm_states "
+                        "(swarm_msgs/SwarmState on /swarm/states) | odometry (nav_msgs/Odometry on /uavN/odom)",
+            read_only=True))
+        self.declare_parameter("command_output", "uav", ParameterDescriptor(
+            description="Where commands go: uav (geometry_msgs/AccelStamped on /uavN/cmd_accel) | swarm_commands "
+                        "(one swarm_msgs/SwarmCommand per process and stamp on /swarm/commands)", read_only=True))
         self.declare_parameter("world_frame", "world", ParameterDescriptor(
             description="Odometry input: the header frame_id states must be given in ('' accepts any)",
             read_only=True))
@@ -173,6 +248,10 @@ class AgentNode(Node):
         self.state_input = str(self.get_parameter("state_input").value)
         if self.state_input not in STATE_INPUTS:
             raise ConfigError(f"parameter state_input: {self.state_input!r} is not one of {', '.join(STATE_INPUTS)}")
+        command_output = str(self.get_parameter("command_output").value)
+        if command_output not in COMMAND_OUTPUTS:
+            raise ConfigError(f"parameter command_output: {command_output!r} is not one of "
+                              f"{', '.join(COMMAND_OUTPUTS)}")
         self.world_frame = str(self.get_parameter("world_frame").value)
         self.config = load_config(self.get_parameter("formation_config").value)
         self.agent = FormationAgent(self.uav_id, self.config, self._link_settings({}),
@@ -191,21 +270,21 @@ class AgentNode(Node):
         self.last_command: tuple[int, tuple[AccelStamped, TwistStamped | None]] | None = None  # (stamp ns, sent)
         self.sync_timeouts = 0
 
-        self.command_pub = self.create_publisher(AccelStamped, topics.uav_command(self.uav_id), topics.CONTROL_QOS)
+        self.batch = (batch or CommandBatch()) if command_output == "swarm_commands" else None
+        if self.batch is not None:
+            self.batch.join(self, self.uav_id)
+        self.command_pub = self.create_publisher(AccelStamped, topics.uav_command(self.uav_id), topics.CONTROL_QOS) \
+            if self.batch is None else None
         self.status_pub = self.create_publisher(FormationStatus, topics.uav_formation_status(self.uav_id),
                                                 topics.STATUS_QOS)
         self.velocity_pub = self.create_publisher(TwistStamped, topics.uav_velocity_command(self.uav_id),
                                                   topics.CONTROL_QOS) \
             if self.get_parameter("velocity_setpoint").value else None
-        router = router if self.state_input == "swarm" else None
+        router = (router or StateRouter()) if self.state_input != "odometry" else None
         for uav_id in (self.uav_id, *self.agent.input_ids):
             handle = self._on_own_state if uav_id == self.uav_id else self._on_neighbour_state
             if router is not None:
-                router.listen(self, uav_id, handle)
-            elif self.state_input == "swarm":
-                self.create_subscription(UavState, topics.uav_state(uav_id),
-                                         lambda msg, handle=handle: handle(StateSample.from_state(msg)),
-                                         topics.CONTROL_QOS)
+                router.listen(self, uav_id, handle, batched=self.state_input == "swarm_states")
             else:
                 self.create_subscription(Odometry, topics.uav_odom(uav_id),
                                          lambda msg, uav_id=uav_id, handle=handle: self._on_odometry(uav_id, msg,
@@ -334,6 +413,8 @@ class AgentNode(Node):
         self.holding = False
         self.arrived = msg.mode in (UavState.MODE_ARRIVED, UavState.MODE_COLLIDED)
         command = None if self.arrived else self.agent.command(stamp)
+        if command is None and self.batch is not None:
+            self.batch.answer(self.uav_id, msg.stamp, None)
         if command is not None:
             out = AccelStamped()
             out.header.stamp = msg.stamp
@@ -353,7 +434,11 @@ class AgentNode(Node):
             self._publish_status(msg.stamp, command, msg.mode)
 
     def _publish_command(self, accel: AccelStamped, setpoint: TwistStamped | None) -> None:
-        self.command_pub.publish(accel)
+        if self.batch is not None:
+            linear = accel.accel.linear
+            self.batch.answer(self.uav_id, accel.header.stamp, (linear.x, linear.y, linear.z))
+        else:
+            self.command_pub.publish(accel)
         if setpoint is not None:
             self.velocity_pub.publish(setpoint)
 
@@ -379,6 +464,8 @@ class AgentNode(Node):
 
     def _watchdog(self) -> None:
         self._try_command()  # the sync timeout
+        if self.batch is not None:
+            self.batch.flush_stale(float(self.get_parameter("sync_timeout").value))
         silent = time.monotonic() - self.last_state_wall
         if not self.holding and silent > float(self.get_parameter("state_timeout").value):
             self.holding = True
@@ -415,8 +502,8 @@ def run(args: list[str] | None = None) -> int:
         topics.init(argv)
         try:
             if not stopping.is_set():
-                router = StateRouter()
-                nodes = [AgentNode(uav_id, router) for uav_id in group] if group else [AgentNode()]
+                router, batch = StateRouter(), CommandBatch()
+                nodes = [AgentNode(uav_id, router, batch) for uav_id in group] if group else [AgentNode()]
                 _spin(nodes, stopping)
         except ConfigError as error:
             if stopping.is_set():

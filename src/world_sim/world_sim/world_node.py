@@ -1,8 +1,10 @@
 """world_sim node: integrates the swarm, publishes /clock, states, odometry, obstacles, safety
-events and RViz markers; takes acceleration commands from the agents.
+events and RViz markers; takes acceleration commands from the agents (geometry_msgs/AccelStamped
+on /uavN/cmd_accel, or a process's agents together as one swarm_msgs/SwarmCommand on
+/swarm/commands; unknown ids and non-finite values dropped, counted, warned).
 
 The states of a control instant go out as one swarm_msgs/SwarmState on /swarm/states (taken by the
-run monitor and the planner) and, while someone subscribes to it, as the swarm_msgs/UavState of
+run monitor, the planner and grouped agents) and, while someone subscribes to it, as the swarm_msgs/UavState of
 each UAV on /uavN/state (the agents, recorders, foreign nodes, the ``ros2`` CLI); nav_msgs/Odometry
 likewise only while subscribed. Publishing is most of the control loop's CPU (measured), and a
 message nobody takes costs it all the same.
@@ -50,7 +52,7 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 import swarm_topics as topics
-from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmEvent, SwarmPlan, SwarmState, UavState
+from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmCommand, SwarmEvent, SwarmPlan, SwarmState, UavState
 from world_sim import markers
 from world_sim.dynamics import FixedWingParams, make_model
 from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
@@ -148,6 +150,9 @@ class WorldNode(Node):
             self.create_subscription(AccelStamped, topics.uav_command(uav_id),
                                      lambda msg, index=index: self._on_command(index, msg),
                                      topics.CONTROL_QOS)
+        self.index_of = {int(uav_id): index for index, uav_id in enumerate(self.ids)}
+        self.unknown_commands = self.malformed_batches = 0
+        self.create_subscription(SwarmCommand, topics.SWARM_COMMANDS, self._on_swarm_command, topics.CONTROL_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
         self.create_subscription(PlannerSync, topics.PLANNER_SYNC, self._on_planner_sync, topics.CONTROL_QOS)
 
@@ -201,12 +206,38 @@ class WorldNode(Node):
 
     def _on_command(self, index: int, msg: AccelStamped) -> None:
         accel = msg.accel.linear
-        command = np.array([accel.x, accel.y, accel.z])
+        self._take_command(index, nanoseconds_of(msg.header.stamp), (accel.x, accel.y, accel.z))
+        if self.lockstep:
+            self._lockstep_step()
+
+    def _on_swarm_command(self, msg: SwarmCommand) -> None:
+        """Several agents' commands of one stamp (an agent process's batch): each as on /uavN/cmd_accel."""
+        stamp = nanoseconds_of(msg.header.stamp)
+        if len(msg.uav_ids) != len(msg.accelerations):
+            self.malformed_batches += 1
+            self.get_logger().warn(f"dropped a swarm command with {len(msg.uav_ids)} ids and "
+                                   f"{len(msg.accelerations)} accelerations ({self.malformed_batches} so far)",
+                                   throttle_duration_sec=5.0)
+            return
+        for uav_id, accel in zip(msg.uav_ids, msg.accelerations, strict=True):
+            index = self.index_of.get(int(uav_id))
+            if index is None:
+                self.unknown_commands += 1
+                self.get_logger().warn(f"dropped a command for unknown UAV {uav_id} ({self.unknown_commands} so far)",
+                                       throttle_duration_sec=5.0)
+                continue
+            self._take_command(index, stamp, (accel.x, accel.y, accel.z))
+        if self.lockstep:
+            self._lockstep_step()
+
+    def _take_command(self, index: int, stamp: int, acceleration: tuple[float, float, float]) -> None:
+        """One UAV's command answering the states of ``stamp`` (ns): checked, then held for the
+        next lockstep step or applied at once (free mode)."""
+        command = np.array(acceleration)
         if not np.all(np.isfinite(command)):
             self.get_logger().warn(f"dropped non-finite command for UAV {self.ids[index]}",
                                    throttle_duration_sec=5.0)
             return
-        stamp = nanoseconds_of(msg.header.stamp)
         if self.lockstep and stamp > self.gate.current_ns:
             self.future_commands += 1
             self.get_logger().warn(f"dropped a command for UAV {self.ids[index]} stamped ahead of the world "
@@ -217,7 +248,6 @@ class WorldNode(Node):
             self.received_commands[index] = command
             self.received[index] = True
             self.gate.command(index, stamp)
-            self._lockstep_step()
         else:
             self.sim.set_command(index, command)
 

@@ -53,6 +53,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="every process a client of a Fast DDS Discovery Server (default: simple discovery)")
     parser.add_argument("--stepping", choices=("lockstep", "free"), default="lockstep",
                         help="world stepping of every case (default lockstep; free needs a finite RTF)")
+    parser.add_argument("--agent-topics", choices=("swarm", "uav"), default="swarm",
+                        help="topics of grouped agents (launcher --agent-topics; default swarm)")
     parser.add_argument("--quick", action="store_true", help=f"cases {QUICK_CASES}, 10 s windows")
     parser.add_argument("--out", type=Path, default=Path("results") / "bench",
                         help="output folder of bench_runtime.json (default results/bench)")
@@ -84,7 +86,8 @@ def spec_for(case: Case, args: argparse.Namespace, folder: Path) -> RunSpec:
     timeout = 2.0 * args.window * sum(rtf or MAX_EXPECTED_RTF for rtf in case.rtfs) + 60.0
     return RunSpec(case.name, scenario, formation, case.n_uavs, case.agents_per_process, case.rtfs,
                    window=args.window, timeout=timeout, algorithm=algorithm, settings=settings, probe_uavs=probe,
-                   startup_timeout=startup, discovery_server=args.discovery_server, stepping=args.stepping)
+                   startup_timeout=startup, discovery_server=args.discovery_server, stepping=args.stepping,
+                   agent_topics=args.agent_topics)
 
 
 def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:

@@ -29,7 +29,8 @@ def latency_stats(values: list[float]) -> dict[str, Any]:
 def probe_main(argv: list[str]) -> int:
     """``probe --uavs 0,4,8 [--status-uavs ...] [--control FILE] --out FILE``: runs until SIGINT/SIGTERM.
 
-    Matches /uavN/state and /uavN/cmd_accel by stamp (latency), records the clock (wall, stamp)
+    Matches /uavN/state and /uavN/cmd_accel (``--batched``: the same UAVs in /swarm/states and
+    /swarm/commands) by stamp (latency), records the clock (wall, stamp)
     series, reads /uavN/formation_status, and when FILE appears sets world_sim's
     real_time_factor to the number written in it (then deletes FILE).
     """
@@ -39,6 +40,8 @@ def probe_main(argv: list[str]) -> int:
     parser.add_argument("--status-uavs", type=id_list, default=[], help="UAV ids whose formation_status is read")
     parser.add_argument("--control", type=Path, default=None, help="file with a new real-time factor to set")
     parser.add_argument("--out", type=Path, required=True, help="JSON result file")
+    parser.add_argument("--batched", action="store_true",
+                        help="match /swarm/states and /swarm/commands (the agents' topics when grouped)")
     parser.add_argument("--max-wall", type=positive_float, default=3600.0, help="stop after this many s")
     args = parser.parse_args(argv)
 
@@ -51,7 +54,7 @@ def probe_main(argv: list[str]) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     import swarm_topics as topics
-    from swarm_msgs.msg import FormationStatus, UavState
+    from swarm_msgs.msg import FormationStatus, SwarmCommand, SwarmState, UavState
 
     stop = {"flag": False}
 
@@ -112,7 +115,20 @@ def probe_main(argv: list[str]) -> int:
                          "dropped_stale": msg.dropped_stale, "dropped_injected_loss": msg.dropped_injected_loss,
                          "plans_rejected": msg.plans_rejected}
 
-    for uav in args.uavs:
+    def on_swarm_states(msg: SwarmState) -> None:
+        for state in msg.states:
+            if state.uav_id in seen:
+                on_state(state, int(state.uav_id))
+
+    def on_swarm_command(msg: SwarmCommand) -> None:
+        for uav_id in msg.uav_ids:
+            if uav_id in seen:
+                on_command(msg, int(uav_id))
+
+    if args.batched:
+        node.create_subscription(SwarmState, topics.SWARM_STATES, on_swarm_states, topics.TELEMETRY_QOS)
+        node.create_subscription(SwarmCommand, topics.SWARM_COMMANDS, on_swarm_command, topics.TELEMETRY_QOS)
+    for uav in args.uavs if not args.batched else ():
         node.create_subscription(UavState, topics.uav_state(uav), lambda m, u=uav: on_state(m, u),
                                  topics.TELEMETRY_QOS)
         node.create_subscription(AccelStamped, topics.uav_command(uav), lambda m, u=uav: on_command(m, u),

@@ -42,6 +42,12 @@ class RunSpec:
     startup_timeout: float | None = None  # wall s for the first plan and clock (None: the monitor's 120 s)
     discovery_server: bool = False  # a Fast DDS Discovery Server for the probe and every node
     stepping: str = "lockstep"  # world_sim stepping (launcher --stepping)
+    agent_topics: str = "swarm"  # topics of grouped agents (launcher --agent-topics)
+
+    @property
+    def batched(self) -> bool:
+        """Whether the agents take /swarm/states and send /swarm/commands (grouped, agent_topics swarm)."""
+        return self.agents_per_process > 1 and self.agent_topics == "swarm"
 
 
 def _tail(path: Path, lines: int = 15) -> str:
@@ -57,7 +63,7 @@ def launcher_command(spec: RunSpec, out: Path) -> list[str]:
         command += ["--startup-timeout", f"{spec.startup_timeout:g}"]
     command += ["run", str(spec.scenario), "--out", str(out), "--rtf", rtf_label(spec.rtfs[0]),
                 "--agents-per-process", str(spec.agents_per_process), "--formation", str(spec.formation),
-                "--stepping", spec.stepping]
+                "--stepping", spec.stepping, "--agent-topics", spec.agent_topics]
     if spec.timeout is not None:
         command += ["--timeout", f"{spec.timeout:g}"]
     if spec.algorithm:
@@ -108,6 +114,8 @@ def run_swarm(spec: RunSpec, out: Path, *, sample_period: float = 0.5, settle: f
         probe_command += ["--uavs", ",".join(map(str, spec.probe_uavs))]
     if spec.status_uavs:
         probe_command += ["--status-uavs", ",".join(map(str, spec.status_uavs))]
+    if spec.batched:
+        probe_command += ["--batched"]
     probe_log = out / "probe.log"
     with probe_log.open("w") as log:
         probe = subprocess.Popen(probe_command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
