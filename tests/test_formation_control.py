@@ -129,10 +129,16 @@ def test_grouped_agents_share_one_subscription_per_state_topic():
 
     class Recorder:
         def __init__(self):
-            self.subscriptions = []
+            self.subscriptions, self.warnings = [], []
 
         def create_subscription(self, msg_type, topic, callback, qos):
             self.subscriptions.append((msg_type, topic, callback))
+
+        def get_logger(self):
+            return self
+
+        def warn(self, text, throttle_duration_sec):
+            self.warnings.append(text)
 
     router, first, second, seen = StateRouter(), Recorder(), Recorder(), []
     router.listen(first, 0, lambda sample: seen.append(("own", sample)), batched=False)
@@ -149,11 +155,18 @@ def test_grouped_agents_share_one_subscription_per_state_topic():
     # state_input swarm_states: one /swarm/states subscription for the process, each state to its listeners
     router, node, seen = StateRouter(), Recorder(), []
     for uav_id in (3, 4):
-        router.listen(node, uav_id, lambda sample, uav_id=uav_id: seen.append((uav_id, sample.uav_id)), batched=True)
-    router.listen(node, 3, lambda sample: seen.append(("neighbour of 4", sample.uav_id)), batched=True)
+        router.listen(node, uav_id, lambda sample, uav_id=uav_id: seen.append((uav_id, sample)), batched=True)
+    router.listen(node, 3, lambda sample: seen.append(("neighbour of 4", sample)), batched=True)
     assert [(t, topic) for t, topic, _ in node.subscriptions] == [(SwarmState, "/swarm/states")]
-    node.subscriptions[0][2](SwarmState(states=[UavState(uav_id=i) for i in (2, 3, 4, 9)]))
-    assert seen == [(3, 3), ("neighbour of 4", 3), (4, 4)]
+    batch = SwarmState(uav_ids=[2, 3, 4, 9], positions=[float(i) for i in range(12)], velocities=[0.0] * 12,
+                       modes=[1, 1, 3, 1], plan_id=5)
+    node.subscriptions[0][2](batch)
+    assert [who for who, _ in seen] == [3, "neighbour of 4", 4]
+    own_3, own_4 = seen[0][1], seen[2][1]
+    assert own_3.position.tolist() == [3.0, 4.0, 5.0] and own_3.plan_id == 5 and own_4.mode == 3
+    assert seen[1][1] is own_3
+    node.subscriptions[0][2](SwarmState(uav_ids=[3], positions=[1.0, 2.0]))  # too few values: dropped, counted
+    assert router.malformed == 1 and len(seen) == 3 and "positions" in node.warnings[0]
 
 
 def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():

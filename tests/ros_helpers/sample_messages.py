@@ -61,8 +61,10 @@ def sample_messages() -> dict[str, object]:
                              dropped_stale=3, dropped_injected_loss=4, plans_rejected=5)
     event = SwarmEvent(kind=SwarmEvent.KIND_UAV, uav_id=1, other_id=2, distance=450.0, threshold=500.0)
     event.position.x = 123.0
-    other = UavState(uav_id=8, mode=UavState.MODE_ARRIVED, plan_id=4)
-    swarm_state = SwarmState(states=[state, other])
+    swarm_state = SwarmState(plan_id=4, uav_ids=[7, 8], positions=[1000.5, -20.25, 2500.0, 1.0, 2.0, 3.0],
+                             velocities=[40.0, 3.0, -1.5, 0.0, 0.0, 0.0], headings=[0.25, 0.0],
+                             flight_path_angles=[-0.05, 0.0], airspeeds=[41.5, 0.0],
+                             modes=[UavState.MODE_HOLDING, UavState.MODE_ARRIVED])
     swarm_state.header = state.header
     command = SwarmCommand(uav_ids=[7, 8], accelerations=[Vector3(x=0.5, y=-1.25, z=2.0), Vector3(z=-9.5)])
     command.header = state.header

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from uav_agent.consensus_cli import FormationConfig
 from world_sim import safety
@@ -51,12 +51,20 @@ class TraceBuilder:
         self.plan_ids: list[int] = []
 
     def add_state(self, time: float, uav_id: int, position: tuple[float, float, float], mode: int) -> None:
-        if uav_id not in self.index:
+        """One UAV's state (ids outside the scenario ignored)."""
+        self.add_states(time, [uav_id], np.reshape(position, (1, 3)), [mode])
+
+    def add_states(self, time: float, uav_ids: ArrayLike, positions: ArrayLike, modes: ArrayLike) -> None:
+        """Several UAVs' states of one stamp (ids outside the scenario ignored)."""
+        known = [(row, self.index[uav_id]) for row, uav_id in enumerate(np.asarray(uav_ids).tolist())
+                 if uav_id in self.index]
+        if not known:
             return
-        positions, modes = self.rows.setdefault(
+        rows, columns = np.array(known).T
+        stored_positions, stored_modes = self.rows.setdefault(
             time, (np.full((len(self.index), 3), np.nan), np.zeros(len(self.index), dtype=np.uint8)))
-        positions[self.index[uav_id]] = position
-        modes[self.index[uav_id]] = mode
+        stored_positions[columns] = np.asarray(positions, dtype=float)[rows]
+        stored_modes[columns] = np.asarray(modes)[rows]
 
     def add_formation(self, time: float, error: float, uav_id: int | None = None,
                       deviation: tuple[float, float, float] | None = None) -> None:

@@ -21,6 +21,7 @@ from rclpy.signals import SignalHandlerOptions
 import swarm_topics as topics
 from swarm_bringup.run_metrics import TraceBuilder, run_metrics
 from swarm_msgs.msg import FormationStatus, SwarmPlan, SwarmState
+from swarm_topics.swarm_states import unpack_swarm_state
 from world_sim.messages import seconds_of
 from world_sim.scenario import Scenario
 from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED
@@ -50,11 +51,14 @@ class RunMonitor(Node):
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
 
     def _on_states(self, msg: SwarmState) -> None:
+        try:
+            states = unpack_swarm_state(msg)
+        except ValueError as error:
+            self.get_logger().warn(f"dropped a swarm state ({error})", throttle_duration_sec=5.0)
+            return
         stamp = seconds_of(msg.header.stamp)
         self.sim_time = max(self.sim_time, stamp)
-        for state in msg.states:
-            self.trace.add_state(stamp, state.uav_id, (state.position.x, state.position.y, state.position.z),
-                                 state.mode)
+        self.trace.add_states(stamp, states.uav_ids, states.positions, states.modes)
 
     def _on_formation(self, msg: FormationStatus) -> None:
         if np.isfinite(msg.formation_error):

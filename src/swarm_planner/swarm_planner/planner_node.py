@@ -24,7 +24,7 @@ import math
 import sys
 import threading
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import rclpy
@@ -43,12 +43,23 @@ from swarm_planner.plan_messages import plan_to_msg
 from swarm_planner.planner_parameters import declare_planner_parameters, parameter_error
 from swarm_planner.planning_process import PlanningProcess
 from swarm_planner.threat import threatened_uavs
+from swarm_topics.swarm_states import unpack_swarm_state
 from world_sim.messages import seconds_of, time_msg
 from world_sim.obstacles import DynamicObstacles
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
 STATE_TIMEOUT = 5.0  # s of simulated time after which a UAV's state is not used for replanning
 MIN_REPLAN_LEAD, MAX_REPLAN_LEAD = 5.0, 120.0  # s, bounds of the simulated time a replan starts ahead
+
+
+@dataclass(frozen=True)
+class HeardState:
+    """The last state heard of one UAV (from /swarm/states)."""
+
+    stamp: float  # s, simulated
+    position: np.ndarray  # (3,) m
+    velocity: np.ndarray  # (3,) m/s
+    mode: int  # UavState.MODE_*
 
 
 class PlannerNode(Node):
@@ -71,7 +82,7 @@ class PlannerNode(Node):
             self.scenario.safety, uav=self.scenario.safety.uav + margin,
             obstacle=self.scenario.safety.obstacle + margin))
         self.ids = [int(uav_id) for uav_id in self.scenario.uav_ids]
-        self.states: dict[int, UavState] = {}
+        self.states: dict[int, HeardState] = {}
         self.observed_obstacles: DynamicObstacles | None = None
         self.plan_id = 0
         self.current_plan = None
@@ -123,23 +134,26 @@ class PlannerNode(Node):
 
     # inputs
     def _on_swarm_state(self, msg: SwarmState) -> None:
-        for state in msg.states:
-            self._on_state(state)
-
-    def _on_state(self, msg: UavState) -> None:
-        values = (msg.position.x, msg.position.y, msg.position.z, msg.velocity.x, msg.velocity.y, msg.velocity.z)
-        if msg.uav_id not in self.path_pubs or not all(math.isfinite(v) for v in values):
-            self.get_logger().warn("dropped a malformed state message", throttle_duration_sec=5.0)
+        try:
+            states = unpack_swarm_state(msg)
+        except ValueError as error:
+            self.get_logger().warn(f"dropped a swarm state ({error})", throttle_duration_sec=5.0)
             return
-        self.states[msg.uav_id] = msg
         now_sim, now_wall = seconds_of(msg.header.stamp), time.monotonic()
+        finite = np.isfinite(states.positions).all(axis=1) & np.isfinite(states.velocities).all(axis=1)
+        known = np.isin(states.uav_ids, self.ids)
+        if not (finite & known).all():
+            self.get_logger().warn("dropped malformed states (non-finite or unknown UAV)", throttle_duration_sec=5.0)
+        for row in np.flatnonzero(finite & known):
+            self.states[int(states.uav_ids[row])] = HeardState(now_sim, states.positions[row].copy(),
+                                                               states.velocities[row].copy(), int(states.modes[row]))
         if self._rate_probe is None:
             self._rate_probe = (now_sim, now_wall)
         elif now_wall - self._rate_probe[1] > 2.0:
             sim0, wall0 = self._rate_probe
             self.sim_rate = max((now_sim - sim0) / (now_wall - wall0), 1e-3)
             self._rate_probe = (now_sim, now_wall)
-        if not self.lockstep and msg.uav_id == self.ids[0] and now_sim >= self.next_threat_check:
+        if not self.lockstep and self.ids[0] in self.states and now_sim >= self.next_threat_check:
             self.next_threat_check = now_sim + float(self._param("threat_check_period"))
             self._check_threat(now_sim)
 
@@ -256,7 +270,7 @@ class PlannerNode(Node):
     def _replan_start(self, replanned: list[int]) -> float | None:
         """Departure time of a replan: now + the expected planning delay in simulated time, or None
         if the UAVs' states are missing or old (nobody to replan for)."""
-        stamps = [seconds_of(self.states[i].header.stamp) for i in self.ids if i in self.states]
+        stamps = [self.states[i].stamp for i in self.ids if i in self.states]
         if len(stamps) < len(self.ids) or max(stamps) - min(stamps) > STATE_TIMEOUT:
             return None
         share = len(replanned) / len(self.ids) * float(self._param("replan_iterations")) / float(
@@ -273,7 +287,7 @@ class PlannerNode(Node):
         while time.monotonic() < deadline and len(self.states) < len(self.ids):
             time.sleep(0.1)
         return len(self.states) == len(self.ids) and all(
-            seconds_of(state.header.stamp) > 0 for state in self.states.values())
+            state.stamp > 0 for state in self.states.values())
 
     def _takeover(self) -> tuple[Scenario, np.ndarray, float, list[TimedPath], list[int]] | None:
         """Plan inputs of a restarted planner: every UAV still flying, from its current state."""
@@ -283,9 +297,8 @@ class PlannerNode(Node):
         states = [self.states[i] for i in self.ids]
         flying = [k for k, state in enumerate(states) if state.mode not in (UavState.MODE_ARRIVED,
                                                                            UavState.MODE_COLLIDED)]
-        lead = start_time - max(seconds_of(state.header.stamp) for state in states)
-        starts = np.array([[s.position.x + lead * s.velocity.x, s.position.y + lead * s.velocity.y,
-                            s.position.z + lead * s.velocity.z] for s in (states[k] for k in flying)])
+        lead = start_time - max(state.stamp for state in states)
+        starts = np.array([states[k].position + lead * states[k].velocity for k in flying]).reshape(-1, 3)
         parked = [TimedPath(np.repeat(self.scenario.goals[k:k + 1], 2, axis=0), np.array([0.0, 1e9]))
                   for k in range(len(states)) if k not in flying]
         scenario = replace(self.planning_scenario, uav_ids=self.scenario.uav_ids[flying], starts=starts,

@@ -55,6 +55,7 @@ from rclpy.parameter import Parameter
 
 import swarm_topics as topics
 from swarm_msgs.msg import FormationStatus, SwarmCommand, SwarmPlan, SwarmState, UavState
+from swarm_topics.swarm_states import unpack_swarm_state
 from uav_agent.agent_core import FormationAgent, LinkSettings
 from uav_agent.consensus_cli import ConfigError, load_config
 from uav_agent.frames import body_to_world
@@ -127,12 +128,13 @@ class StateRouter:
 
     def __init__(self) -> None:
         self.handlers: dict[int, list[Callable[[StateSample], None]]] = {}
-        self.batched = False
+        self.batched_node: Node | None = None  # the node holding the /swarm/states subscription
+        self.malformed = 0
 
     def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None], batched: bool) -> None:
         """``handler`` gets every state of ``uav_id`` (the first listener's node holds the subscription)."""
-        if batched and not self.batched:
-            self.batched = True
+        if batched and self.batched_node is None:
+            self.batched_node = node
             node.create_subscription(SwarmState, topics.SWARM_STATES, self._dispatch_all, topics.CONTROL_QOS)
         if uav_id not in self.handlers:
             self.handlers[uav_id] = []
@@ -147,9 +149,20 @@ class StateRouter:
             handler(sample)
 
     def _dispatch_all(self, msg: SwarmState) -> None:
-        for state in msg.states:
-            if state.uav_id in self.handlers:
-                self._dispatch(state.uav_id, state)
+        try:
+            states = unpack_swarm_state(msg)
+        except ValueError as error:
+            self.malformed += 1
+            self.batched_node.get_logger().warn(f"dropped a swarm state ({error}; {self.malformed} so far)",
+                                                throttle_duration_sec=5.0)
+            return
+        for row, uav_id in enumerate(states.uav_ids.tolist()):
+            handlers = self.handlers.get(uav_id)
+            if handlers:
+                sample = StateSample(uav_id, msg.header.stamp, states.positions[row].copy(),
+                                     states.velocities[row].copy(), int(states.modes[row]), states.plan_id)
+                for handler in handlers:
+                    handler(sample)
 
 
 class CommandBatch:

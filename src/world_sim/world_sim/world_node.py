@@ -53,6 +53,7 @@ from visualization_msgs.msg import MarkerArray
 
 import swarm_topics as topics
 from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmCommand, SwarmEvent, SwarmPlan, SwarmState, UavState
+from swarm_topics.swarm_states import pack_swarm_state
 from world_sim import markers
 from world_sim.dynamics import FixedWingParams, make_model
 from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
@@ -132,6 +133,7 @@ class WorldNode(Node):
         self.plan: SwarmPlan | None = None
         self.commanded: set[int] = set()
         self.flown: list[list[np.ndarray]] = [[] for _ in self.ids]
+        self.flown_last = np.full((len(self.ids), 3), np.inf)  # the last point of each flown path
 
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, topics.CLOCK_QOS)
         self.swarm_state_pub = self.create_publisher(SwarmState, topics.SWARM_STATES, topics.CONTROL_QOS)
@@ -398,22 +400,30 @@ class WorldNode(Node):
         swarm = SwarmState()
         swarm.header.stamp = stamp
         swarm.header.frame_id = "world"
+        modes = self.sim.modes
+        pack_swarm_state(swarm, plan_id, self.ids, positions, velocities, heading, path_angle, speed, modes)
         for index, uav_id in enumerate(self.ids):
-            state = UavState(uav_id=uav_id, heading=float(heading[index]),
-                             flight_path_angle=float(path_angle[index]), airspeed=float(speed[index]),
-                             mode=int(self.sim.modes[index]), plan_id=plan_id)
-            state.header = swarm.header
-            state.position.x, state.position.y, state.position.z = map(float, positions[index])
-            state.velocity.x, state.velocity.y, state.velocity.z = map(float, velocities[index])
-            swarm.states.append(state)
-            if self.state_pubs[index].get_subscription_count():
-                self.state_pubs[index].publish(state)
-            if odometry and self.odom_pubs[index].get_subscription_count():
-                self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
-            flown = self.flown[index]
-            if not flown or np.linalg.norm(positions[index] - flown[-1]) > markers.FLOWN_PATH_SPACING:
-                flown.append(positions[index].copy())
+            wanted_odometry = odometry and self.odom_pubs[index].get_subscription_count()
+            if wanted_odometry or self.state_pubs[index].get_subscription_count():
+                state = UavState(uav_id=uav_id, heading=float(heading[index]),
+                                 flight_path_angle=float(path_angle[index]), airspeed=float(speed[index]),
+                                 mode=int(modes[index]), plan_id=plan_id)
+                state.header = swarm.header
+                state.position.x, state.position.y, state.position.z = map(float, positions[index])
+                state.velocity.x, state.velocity.y, state.velocity.z = map(float, velocities[index])
+                if self.state_pubs[index].get_subscription_count():
+                    self.state_pubs[index].publish(state)
+                if wanted_odometry:
+                    self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
+        self._record_flown(positions)
         self.swarm_state_pub.publish(swarm)
+
+    def _record_flown(self, positions: np.ndarray) -> None:
+        """Append to each UAV's flown path (for the markers) once it moved FLOWN_PATH_SPACING from its last point."""
+        moved = np.flatnonzero(np.linalg.norm(positions - self.flown_last, axis=1) > markers.FLOWN_PATH_SPACING)
+        for index in moved:
+            self.flown[index].append(positions[index].copy())
+        self.flown_last[moved] = positions[moved]
 
     def _publish_obstacles(self, stamp: Time) -> None:
         msg = ObstacleSet(static_obstacles=static_obstacle_msgs(self.scenario.static_obstacles),
@@ -434,6 +444,9 @@ class WorldNode(Node):
         self.published.publish(self.event_pub, msg)
 
     def _publish_markers(self) -> None:
+        """The moving markers (UAVs, flown paths, plan, moving obstacles), only while someone subscribes."""
+        if not self.marker_pub.get_subscription_count():
+            return
         stamp = time_msg(self.sim.time)
         self.published.publish(self.marker_pub, markers.dynamic_world(
             self.scenario, self.sim.dynamic_obstacle_positions(), self.plan, self.flown, stamp))

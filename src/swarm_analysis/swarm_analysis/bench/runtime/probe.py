@@ -115,10 +115,10 @@ def probe_main(argv: list[str]) -> int:
                          "dropped_stale": msg.dropped_stale, "dropped_injected_loss": msg.dropped_injected_loss,
                          "plans_rejected": msg.plans_rejected}
 
-    def on_swarm_states(msg: SwarmState) -> None:
-        for state in msg.states:
-            if state.uav_id in seen:
-                on_state(state, int(state.uav_id))
+    def on_swarm_states(msg: SwarmState) -> None:  # (the stamp of the instant is the header's)
+        for uav_id in msg.uav_ids:
+            if uav_id in seen:
+                on_state(msg, int(uav_id))
 
     def on_swarm_command(msg: SwarmCommand) -> None:
         for uav_id in msg.uav_ids:
