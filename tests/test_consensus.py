@@ -59,6 +59,31 @@ def test_history_bounded_memory_drops_oldest():
     assert h.query(6.2) is None
 
 
+def test_history_matches_a_sorted_list_model_over_long_random_streams():
+    """In order, out of order, repeated stamps, a full buffer for long: the newest ``capacity``
+    samples in time order, as a plain sorted list keeps them (the buffer's window moves)."""
+    rng = np.random.default_rng(7)
+    for capacity in (2, 3, 8):
+        h, model, t = StateHistory(capacity=capacity, dim=1), [], 0.0
+        for _ in range(400):
+            t += rng.uniform(0.1, 1.0)
+            stamp = t if rng.random() < 0.7 else float(rng.choice([s for s, _ in model] or [t]) - rng.integers(0, 2))
+            value = float(rng.normal())
+            stamps = [s for s, _ in model]
+            if stamp in stamps:
+                model[stamps.index(stamp)] = (stamp, value)
+                expected = True
+            elif len(model) == capacity and stamp < stamps[0]:
+                expected = False
+            else:
+                model = sorted([*model, (stamp, value)])[-capacity:]
+                expected = True
+            assert h.add(stamp, [value], [0.0]) == expected
+            assert len(h) == len(model) and (h.t_first, h.t_last) == (model[0][0], model[-1][0])
+            for stored_stamp, stored_value in model:
+                assert h.query(stored_stamp)[0][0] == stored_value
+
+
 def test_history_extrapolation_window_and_validation():
     h = StateHistory(capacity=4, dim=2, max_extrapolation=0.5)
     h.add(1.0, [0.0, 0.0], [2.0, 1.0])

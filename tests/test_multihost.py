@@ -6,7 +6,8 @@ Topology (everything stays on this machine, inside namespaces the test creates a
         veth A  10.211.K.1/24
            |   (one veth pair, the only link between the namespaces)
         veth B  10.211.K.2/24
-    netns B ("air"):     the 9 agents in three ``--group`` processes, a listener of
+    netns B ("air"):     the 9 agents in three ``--group`` processes (on /swarm/states and
+                         /swarm/commands, as ``swarm run`` groups them), a listener of
                          /uavN/state and /uavN/formation_status
 
 Discovery across the veth (Fast DDS 2.14 of the Jazzy wheels), found by trying:
@@ -217,7 +218,8 @@ def test_agents_hold_during_a_partition_and_the_mission_completes_after_it(netns
     for group in AGENT_GROUPS:
         netns.start(f"agents{group.replace(',', '')}", netns.b, [
             python, "-m", "uav_agent.agent_node", "--group", group, "--ros-args", "--params-file", str(PARAMS),
-            "-p", f"formation_config:={FORMATION}"])
+            "-p", f"formation_config:={FORMATION}", "-p", "state_input:=swarm_states",
+            "-p", "command_output:=swarm_commands"])  # as `swarm run` starts grouped agents
 
     # 1. The swarm flies: the world (A) is past PARTITION_AT_SIM_TIME, B hears states and every
     #    agent's (non-holding) status, nobody arrived yet.

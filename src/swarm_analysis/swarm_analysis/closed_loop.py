@@ -59,6 +59,7 @@ def fly_formation(scenario: Scenario, config: FormationConfig, plan: Mapping[int
                             command_timeout=settings.command_timeout, disturbance_seed=disturbance_seed)
     ids = [int(i) for i in scenario.uav_ids]
     rows = {uav_id: scenario.index_of(uav_id) for uav_id in ids}
+    order = [rows[uav_id] for uav_id in ids]
     agents = [FormationAgent(uav_id, config, link, seed=seed) for uav_id in ids]
     for agent in agents:
         if not (agent.set_plan(0, dict(plan)) and agent.set_own_path(*plan[agent.uav_id], 0.0)):
@@ -69,8 +70,7 @@ def fly_formation(scenario: Scenario, config: FormationConfig, plan: Mapping[int
     next_status = 0.0
     while True:
         now, positions, velocities, modes = world.time, world.positions, world.velocities, world.modes.copy()
-        for uav_id, row in rows.items():
-            trace.add_state(now, uav_id, positions[row], int(modes[row]))
+        trace.add_states(now, ids, positions[order], modes[order])
         if world.all_done or now > settings.duration:
             break
         active = np.zeros(len(ids), dtype=bool)

@@ -280,7 +280,8 @@ class AgentNode(Node):
         self.waiting_since = 0.0
         self.own_stamp = -math.inf  # s, newest own state seen
         self.neighbour_stamps: dict[int, int] = {}  # ns, newest state seen per neighbour
-        self.last_command: tuple[int, tuple[AccelStamped, TwistStamped | None]] | None = None  # (stamp ns, sent)
+        self.last_command: tuple[int, tuple[Time, tuple[float, float, float], np.ndarray]] | None = None
+        # (stamp ns, (stamp, acceleration, own velocity)) of the last command sent
         self.sync_timeouts = 0
 
         self.batch = (batch or CommandBatch()) if command_output == "swarm_commands" else None
@@ -429,30 +430,31 @@ class AgentNode(Node):
         if command is None and self.batch is not None:
             self.batch.answer(self.uav_id, msg.stamp, None)
         if command is not None:
-            out = AccelStamped()
-            out.header.stamp = msg.stamp
-            out.header.frame_id = self.world_frame or "world"
-            out.accel.linear.x, out.accel.linear.y, out.accel.linear.z = map(float, command.acceleration)
-            setpoint = None
-            if self.velocity_pub is not None:
-                setpoint = TwistStamped()
-                setpoint.header = out.header
-                velocity = msg.velocity + command.acceleration * float(self.get_parameter("setpoint_horizon").value)
-                setpoint.twist.linear.x, setpoint.twist.linear.y, setpoint.twist.linear.z = map(float, velocity)
-            self._publish_command(out, setpoint)
-            self.last_command = (_nanoseconds(msg.stamp), (out, setpoint))
+            acceleration = tuple(map(float, command.acceleration))
+            self.last_command = (_nanoseconds(msg.stamp), (msg.stamp, acceleration, msg.velocity))
+            self._publish_command(msg.stamp, acceleration, msg.velocity)
         if stamp >= self.next_status:  # (the period starts with the first command, wherever start-up was)
             if command is not None or self.arrived:
                 self.next_status = stamp + float(self.get_parameter("status_period").value)
             self._publish_status(msg.stamp, command, msg.mode)
 
-    def _publish_command(self, accel: AccelStamped, setpoint: TwistStamped | None) -> None:
+    def _publish_command(self, stamp: Time, acceleration: tuple[float, float, float], velocity: np.ndarray) -> None:
+        """The command answering the state of ``stamp`` (and the velocity setpoint from that state's velocity)."""
         if self.batch is not None:
-            linear = accel.accel.linear
-            self.batch.answer(self.uav_id, accel.header.stamp, (linear.x, linear.y, linear.z))
+            self.batch.answer(self.uav_id, stamp, acceleration)
         else:
-            self.command_pub.publish(accel)
-        if setpoint is not None:
+            out = AccelStamped()
+            out.header.stamp = stamp
+            out.header.frame_id = self.world_frame or "world"
+            out.accel.linear.x, out.accel.linear.y, out.accel.linear.z = acceleration
+            self.command_pub.publish(out)
+        if self.velocity_pub is not None:
+            setpoint = TwistStamped()
+            setpoint.header.stamp = stamp
+            setpoint.header.frame_id = self.world_frame or "world"
+            horizon = float(self.get_parameter("setpoint_horizon").value)
+            setpoint.twist.linear.x, setpoint.twist.linear.y, setpoint.twist.linear.z = \
+                map(float, velocity + np.asarray(acceleration) * horizon)
             self.velocity_pub.publish(setpoint)
 
     def _publish_status(self, stamp, command, mode: int) -> None:

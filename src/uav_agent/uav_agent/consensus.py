@@ -68,9 +68,12 @@ class StateHistory:
         self.capacity = int(capacity)
         self.dim = int(dim)
         self.max_extrapolation = float(max_extrapolation)
-        self._t = np.empty(self.capacity)
-        self._x = np.empty((self.capacity, self.dim))
-        self._v = np.empty((self.capacity, self.dim))
+        # the samples are rows [start, start + count) of buffers twice the capacity: dropping the oldest
+        # moves ``start``, and the rows are moved back to 0 only when the window reaches the end
+        self._t = np.empty(2 * self.capacity)
+        self._x = np.empty((2 * self.capacity, self.dim))
+        self._v = np.empty((2 * self.capacity, self.dim))
+        self._start = 0
         self._count = 0
 
     def __len__(self) -> int:
@@ -79,16 +82,23 @@ class StateHistory:
     @property
     def t_first(self) -> float | None:
         """Oldest stored stamp (s) or None when empty."""
-        return float(self._t[0]) if self._count else None
+        return float(self._t[self._start]) if self._count else None
 
     @property
     def t_last(self) -> float | None:
         """Newest stored stamp (s) or None when empty."""
-        return float(self._t[self._count - 1]) if self._count else None
+        return float(self._t[self._start + self._count - 1]) if self._count else None
 
     def clear(self) -> None:
         """Forget all samples."""
-        self._count = 0
+        self._start = self._count = 0
+
+    def _make_room(self) -> None:
+        """Move the window to row 0 when its next row would be past the buffers' end."""
+        s, c = self._start, self._count
+        if s + c == self._t.shape[0]:
+            self._t[:c], self._x[:c], self._v[:c] = self._t[s:s + c], self._x[s:s + c], self._v[s:s + c]
+            self._start = 0
 
     def add(self, t: float, position: np.ndarray, velocity: np.ndarray) -> bool:
         """Insert a sample; returns False when it was rejected (full buffer, older than all)."""
@@ -98,38 +108,40 @@ class StateHistory:
             raise ValueError(f"position/velocity: must have {self.dim} components")
         if not (math.isfinite(t) and np.isfinite(x).all() and np.isfinite(v).all()):
             raise ValueError("sample: t, position and velocity must be finite")
-        c = self._count
-        i = int(np.searchsorted(self._t[:c], t))
-        if i < c and self._t[i] == t:
-            self._x[i], self._v[i] = x, v
-            return True
+        s, c = self._start, self._count
+        if c == 0 or t > self._t[s + c - 1]:  # in time order: appended
+            i = c
+        else:
+            i = int(np.searchsorted(self._t[s:s + c], t))
+            if self._t[s + i] == t:
+                self._x[s + i], self._v[s + i] = x, v
+                return True
         if c == self.capacity:
             if i == 0:
                 return False
-            # drop the oldest sample, shift [1, i) one slot down and insert at i − 1
-            self._t[: i - 1], self._x[: i - 1], self._v[: i - 1] = self._t[1:i], self._x[1:i], self._v[1:i]
-            i -= 1
-        else:
-            self._t[i + 1 : c + 1], self._x[i + 1 : c + 1], self._v[i + 1 : c + 1] = (
-                self._t[i:c].copy(),
-                self._x[i:c].copy(),
-                self._v[i:c].copy(),
-            )
-            self._count += 1
-        self._t[i], self._x[i], self._v[i] = t, x, v
+            self._start, self._count, i = s + 1, c - 1, i - 1  # drop the oldest sample
+        self._make_room()
+        s, c = self._start, self._count
+        if i < c:  # shift the later samples one row up
+            self._t[s + i + 1:s + c + 1] = self._t[s + i:s + c].copy()
+            self._x[s + i + 1:s + c + 1] = self._x[s + i:s + c].copy()
+            self._v[s + i + 1:s + c + 1] = self._v[s + i:s + c].copy()
+        self._t[s + i], self._x[s + i], self._v[s + i] = t, x, v
+        self._count = c + 1
         return True
 
     def query(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(position, velocity) at time t (linear interpolation), or None if unavailable."""
-        c = self._count
-        if c == 0 or t < self._t[0]:
+        s, c = self._start, self._count
+        if c == 0 or t < self._t[s]:
             return None
-        if t >= self._t[c - 1]:
-            dt = t - self._t[c - 1]
+        last = s + c - 1
+        if t >= self._t[last]:
+            dt = t - self._t[last]
             if dt > self.max_extrapolation:
                 return None
-            return self._x[c - 1] + dt * self._v[c - 1], self._v[c - 1].copy()
-        j = int(np.searchsorted(self._t[:c], t, side="right")) - 1
+            return self._x[last] + dt * self._v[last], self._v[last].copy()
+        j = s + int(np.searchsorted(self._t[s:s + c], t, side="right")) - 1
         w = (t - self._t[j]) / (self._t[j + 1] - self._t[j])
         return (1 - w) * self._x[j] + w * self._x[j + 1], (1 - w) * self._v[j] + w * self._v[j + 1]
 
