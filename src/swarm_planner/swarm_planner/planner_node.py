@@ -30,6 +30,7 @@ import numpy as np
 import rclpy
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -107,7 +108,12 @@ class PlannerNode(Node):
 
         self.published = topics.PublishCounts()
         self.plan_pub = self.create_publisher(SwarmPlanMsg, topics.PLAN, topics.PLAN_QOS)
-        self.path_pubs = {i: self.create_publisher(Path, topics.uav_path(i), topics.PLAN_QOS) for i in self.ids}
+        # no QoS-event handlers on the N path publishers (a subscriber with incompatible QoS still warns on its
+        # side): each handler is in the wait set SingleThreadedExecutor rebuilds per wake-up, and with 100 UAVs
+        # that rebuild was most of the planner's CPU (py-spy), woken by /clock at every control instant
+        quiet = PublisherEventCallbacks(use_default_callbacks=False)
+        self.path_pubs = {i: self.create_publisher(Path, topics.uav_path(i), topics.PLAN_QOS, event_callbacks=quiet)
+                          for i in self.ids}
         self.progress_pub = self.create_publisher(PlannerProgress, topics.PLANNER_PROGRESS, topics.PROGRESS_QOS)
         self.sync_pub = self.create_publisher(PlannerSync, topics.PLANNER_SYNC, topics.CONTROL_QOS)
         # best effort: the states only guard free-mode replans and detect a mid-run restart (dropped in

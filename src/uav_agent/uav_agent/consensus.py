@@ -106,7 +106,7 @@ class StateHistory:
         v = np.asarray(velocity, dtype=float).reshape(-1)
         if x.shape != (self.dim,) or v.shape != (self.dim,):
             raise ValueError(f"position/velocity: must have {self.dim} components")
-        if not (math.isfinite(t) and np.isfinite(x).all() and np.isfinite(v).all()):
+        if not (math.isfinite(t) and all(map(math.isfinite, x.tolist())) and all(map(math.isfinite, v.tolist()))):
             raise ValueError("sample: t, position and velocity must be finite")
         s, c = self._start, self._count
         if c == 0 or t > self._t[s + c - 1]:  # in time order: appended
