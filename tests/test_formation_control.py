@@ -172,6 +172,7 @@ def test_grouped_agents_share_one_subscription_per_state_topic():
 def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():
     from builtin_interfaces.msg import Time
 
+    from swarm_msgs.msg import FormationStatus
     from uav_agent.agent_node import CommandBatch
 
     class Publisher:
@@ -181,19 +182,26 @@ def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():
         def publish(self, msg):
             self.sent.append((msg.header.stamp.sec, list(msg.uav_ids), [a.z for a in msg.accelerations]))
 
+    class StatusPublisher:
+        def __init__(self):
+            self.sent = []
+
+        def publish(self, msg):
+            self.sent.append((msg.header.stamp.sec, [status.uav_id for status in msg.statuses]))
+
     class FakeNode:
         def create_publisher(self, msg_type, topic, qos):
-            assert topic == "/swarm/commands"
-            return publisher
+            return {"/swarm/commands": publisher, "/swarm/formation_status": statuses}[topic]
 
-    publisher, batch = Publisher(), CommandBatch()
+    publisher, statuses, batch = Publisher(), StatusPublisher(), CommandBatch()
     for uav_id in (0, 1, 2):
         batch.join(FakeNode(), uav_id)
-    batch.answer(0, Time(sec=1), (0.0, 0.0, 1.0))
-    batch.answer(2, Time(sec=1), None)  # arrived: answers without a command
-    assert publisher.sent == []  # UAV 1 has not answered t = 1 yet
+    batch.answer(0, Time(sec=1), (0.0, 0.0, 1.0), FormationStatus(uav_id=0))
+    batch.answer(2, Time(sec=1), None, FormationStatus(uav_id=2))  # arrived: answers without a command
+    assert publisher.sent == statuses.sent == []  # UAV 1 has not answered t = 1 yet
     batch.answer(1, Time(sec=1), (0.0, 0.0, 2.0))
     assert publisher.sent == [(1, [0, 1], [1.0, 2.0])]
+    assert statuses.sent == [(0, [0, 2])]  # the statuses due at t = 1, with their header stamp (0 here)
     batch.answer(0, Time(sec=2), (0.0, 0.0, 3.0))
     batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0))  # a newer stamp sends the older incomplete batch first
     assert publisher.sent[1:] == [(2, [0], [3.0])]
@@ -206,3 +214,5 @@ def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():
     assert publisher.sent[3:] == [(3, [0], [5.0])]
     batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0))  # the world asks again (start-up heartbeat): sent again
     assert publisher.sent[4:] == [(3, [1], [4.0])]
+    batch.send_statuses([FormationStatus(uav_id=1, mode=2)])  # a holding agent's status goes out at once
+    assert statuses.sent[1:] == [(0, [1])]

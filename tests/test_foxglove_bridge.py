@@ -266,9 +266,12 @@ def test_pure_helpers():
     graph = [("/uav3/state", ["swarm_msgs/msg/UavState"]), ("/rosout", ["rcl_interfaces/msg/Log"]),
              ("/world/markers", ["visualization_msgs/msg/MarkerArray"]), ("/clock", ["rosgraph_msgs/msg/Clock"]),
              ("/swarm/odd", ["std_msgs/msg/String", "std_msgs/msg/Int32"]),
-             ("/swarm/states", ["swarm_msgs/msg/SwarmState"])]  # (the /uavN/state messages again)
+             ("/swarm/states", ["swarm_msgs/msg/SwarmState"]),  # (the /uavN/state messages again)
+             ("/swarm/formation_status", ["swarm_msgs/msg/FormationStatusArray"]),  # (/uavN/formation_status)
+             ("/swarm/commands", ["swarm_msgs/msg/SwarmCommand"])]
     assert forwardable_topics(graph, re.compile(TOPIC_PATTERN), known=["/clock"]) == [
-        ("/uav3/state", "swarm_msgs/msg/UavState"), ("/world/markers", "visualization_msgs/msg/MarkerArray")]
+        ("/uav3/state", "swarm_msgs/msg/UavState"), ("/world/markers", "visualization_msgs/msg/MarkerArray"),
+        ("/swarm/commands", "swarm_msgs/msg/SwarmCommand")]
     schema = ros2msg_schema(get_typestore(Stores.ROS2_JAZZY), "nav_msgs/msg/Path")
     assert (schema.name, schema.encoding) == ("nav_msgs/msg/Path", "ros2msg")
     text = schema.data.decode()

@@ -53,4 +53,5 @@ def test_every_message_type_round_trips_between_processes():
     assert list(received["swarm_state"].uav_ids) == [7, 8] and list(received["swarm_state"].modes) == [2, 3]
     assert list(received["swarm_state"].positions)[3:] == [1.0, 2.0, 3.0]
     assert list(received["swarm_command"].uav_ids) == [7, 8] and received["swarm_command"].accelerations[1].z == -9.5
+    assert [s.uav_id for s in received["statuses"].statuses] == [5, 6] and received["statuses"].statuses[1].mode == 3
     assert received["sync"].pending_plan_id == 5 and received["sync"].effective_time.nanosec == 250

@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/UavState.msg"
   "msg/SwarmState.msg"
   "msg/SwarmCommand.msg"
+  "msg/FormationStatusArray.msg"
   "msg/PathCost.msg"
   "msg/SwarmPlan.msg"
   "msg/PlannerProgress.msg"

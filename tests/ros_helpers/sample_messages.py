@@ -11,6 +11,7 @@ from swarm_msgs.msg import (
     CylinderObstacle,
     DynamicObstacle,
     FormationStatus,
+    FormationStatusArray,
     ObstacleSet,
     PathCost,
     PlannerProgress,
@@ -69,5 +70,8 @@ def sample_messages() -> dict[str, object]:
     command = SwarmCommand(uav_ids=[7, 8], accelerations=[Vector3(x=0.5, y=-1.25, z=2.0), Vector3(z=-9.5)])
     command.header = state.header
     sync = PlannerSync(replan_pending=True, pending_plan_id=5, effective_time=Time(sec=30, nanosec=250))
+    statuses = FormationStatusArray(statuses=[status, FormationStatus(uav_id=6, mode=3)])
+    statuses.header = state.header
     return {"state": state, "plan": plan, "progress": progress, "obstacles": obstacles, "status": status,
-            "event": event, "cost": cost, "swarm_state": swarm_state, "swarm_command": command, "sync": sync}
+            "statuses": statuses, "event": event, "cost": cost, "swarm_state": swarm_state,
+            "swarm_command": command, "sync": sync}

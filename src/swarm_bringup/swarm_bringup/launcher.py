@@ -130,10 +130,10 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--agents-per-process", type=positive_int, default=1, metavar="K",
                         help="run K agent nodes per process (one executor) for large swarms (default 1)")
     parser.add_argument("--agent-topics", choices=("swarm", "uav"), default="swarm",
-                        help="topics of agents grouped by --agents-per-process: swarm (states from /swarm/states, "
-                             "one command message per process and instant on /swarm/commands) or uav "
-                             "(/uavN/state, /uavN/cmd_accel); a single agent always uses the per-UAV topics "
-                             "(default swarm)")
+                        help="topics of the agents with --agents-per-process K > 1: swarm (states from "
+                             "/swarm/states; one message per process and instant on /swarm/commands and, at status "
+                             "instants, /swarm/formation_status) or uav (/uavN/state, /uavN/cmd_accel, "
+                             "/uavN/formation_status); with K = 1 every agent uses the per-UAV topics (default swarm)")
     parser.add_argument("--algorithm", choices=PLANNERS, default=None,
                         help="planner algorithm (default: config/swarm_params.yaml)")
     parser.add_argument("--seed", type=non_negative_int, default=None, help="planner seed")
@@ -323,9 +323,10 @@ def run(args: argparse.Namespace) -> int:
         processes.start("world_sim", "world_sim.world_node", world)
         processes.start("planner", "swarm_planner.planner_node", planner)
         ids = [int(i) for i in scenario.uav_ids]
+        batched = args.agents_per_process > 1 and args.agent_topics == "swarm"  # every agent process, even of one
         for first in range(0, len(ids), args.agents_per_process):
             group = ids[first:first + args.agents_per_process]
-            if len(group) == 1:
+            if len(group) == 1 and not batched:
                 processes.start(f"agent{group[0]}", "uav_agent.agent_node",
                                 [*agent, "-r", f"__ns:=/uav{group[0]}", "-p", f"uav_id:={group[0]}"])
             else:
@@ -333,7 +334,7 @@ def run(args: argparse.Namespace) -> int:
                                 grouped, extra=["--group", ",".join(map(str, group))])
         outcome = monitor_run(scenario, processes, timeout=timeout,
                               real_time_factor=args.rtf, interrupted=interrupted,
-                              startup_timeout=args.startup_timeout, graph=graph)
+                              startup_timeout=args.startup_timeout, graph=graph, batched_status=batched)
     finally:
         codes = processes.stop([["agent"], ["planner"], ["world_sim"], ["recorder", "foxglove_bridge"]])
         if server is not None:

@@ -2,8 +2,9 @@
 serialized messages, readable by ``ros2 bag info/play`` and by the rosbags library.
 
 Topics are discovered continuously (names under /clock, /swarm, /world and /uavN, but not
-/swarm/states: the same states as the /uavN/state topics, which the world publishes while
-the recorder subscribes to them); each is
+/swarm/states and /swarm/formation_status: the same states and statuses as the /uavN/state and
+/uavN/formation_status topics, which world and agents publish while the recorder subscribes to
+them); each is
 subscribed with the QoS its publishers offer (reliable and transient-local where they all are,
 as ``ros2 bag record`` does), raw, so nothing is deserialized. The QoS those publishers offer is
 stored with each topic (``offered_qos_profiles``, as rosbag2 does), so that a player can offer it
@@ -33,7 +34,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 import swarm_topics as topics
 
-TOPIC_PATTERN = r"^(/clock|/swarm/(?!states$).*|/world/.*|/uav\d+/.*)$"  # /swarm/states: /uavN/state again
+# /swarm/states and /swarm/formation_status: the /uavN/state and /uavN/formation_status messages again
+TOPIC_PATTERN = r"^(/clock|/swarm/(?!(states|formation_status)$).*|/world/.*|/uav\d+/.*)$"
 RECORDER_DEPTH = 1000  # history of each raw subscription of the recorder
 
 

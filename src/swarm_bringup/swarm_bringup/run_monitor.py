@@ -20,7 +20,7 @@ from rclpy.signals import SignalHandlerOptions
 
 import swarm_topics as topics
 from swarm_bringup.run_metrics import TraceBuilder, run_metrics
-from swarm_msgs.msg import FormationStatus, SwarmPlan, SwarmState
+from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmPlan, SwarmState
 from swarm_topics.swarm_states import unpack_swarm_state
 from world_sim.messages import seconds_of
 from world_sim.scenario import Scenario
@@ -40,12 +40,17 @@ class RunOutcome:
 class RunMonitor(Node):
     """Collects states, formation status and plan ids of every UAV."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, batched_status: bool = False) -> None:
+        """``batched_status``: the agents send their statuses batched per process (/swarm/formation_status)."""
         super().__init__("swarm_monitor")
         self.trace = TraceBuilder([int(i) for i in scenario.uav_ids])
         self.sim_time = 0.0
         self.create_subscription(SwarmState, topics.SWARM_STATES, self._on_states, topics.CONTROL_QOS)
-        for uav_id in scenario.uav_ids:
+        if batched_status:
+            self.create_subscription(FormationStatusArray, topics.SWARM_FORMATION_STATUS,
+                                     lambda msg: [self._on_formation(status) for status in msg.statuses],
+                                     topics.STATUS_QOS)
+        for uav_id in scenario.uav_ids if not batched_status else ():
             self.create_subscription(FormationStatus, topics.uav_formation_status(int(uav_id)), self._on_formation,
                                      topics.STATUS_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
@@ -79,11 +84,12 @@ def _drain(executor: EventsExecutor) -> None:
 
 def monitor_run(scenario: Scenario, processes, *, timeout: float, real_time_factor: float,
                 interrupted: dict, startup_timeout: float = STARTUP_TIMEOUT,
-                graph: tuple[list[tuple[int, int]], int | None] | None = None) -> RunOutcome:
+                graph: tuple[list[tuple[int, int]], int | None] | None = None,
+                batched_status: bool = False) -> RunOutcome:
     """Spin the monitor until the run is over; return its metrics (with the relative formation
     metrics over ``graph`` = (edges, leader)) and why it stopped."""
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # the launcher handles SIGINT/SIGTERM
-    node = RunMonitor(scenario)
+    node = RunMonitor(scenario, batched_status)
     executor = EventsExecutor()  # it takes every state of the run: the executor with the least CPU per callback
     executor.add_node(node)
     began = time.monotonic()

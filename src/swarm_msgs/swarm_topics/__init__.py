@@ -84,6 +84,7 @@ CLOCK = "/clock"
 PLAN = "/swarm/plan"
 SWARM_STATES = "/swarm/states"  # swarm_msgs/SwarmState: every UAV's state of one control instant in one message
 SWARM_COMMANDS = "/swarm/commands"  # swarm_msgs/SwarmCommand: one agent process's commands of one instant
+SWARM_FORMATION_STATUS = "/swarm/formation_status"  # swarm_msgs/FormationStatusArray: one process's statuses
 PLANNER_PROGRESS = "/swarm/planner_progress"
 PLANNER_SYNC = "/swarm/planner_sync"  # swarm_msgs/PlannerSync: the planner's answers to obstacle observations
 REPLAN_SERVICE = "/swarm/replan"
@@ -127,7 +128,8 @@ def uav_velocity_command(uav_id: int) -> str:
 
 
 def uav_formation_status(uav_id: int) -> str:
-    """swarm_msgs/FormationStatus of one UAV's agent."""
+    """swarm_msgs/FormationStatus of one UAV's agent (grouped agents with ``command_output: swarm_commands``:
+    only while someone subscribes; their process sends SWARM_FORMATION_STATUS)."""
     return f"{uav_namespace(uav_id)}/formation_status"
 
 

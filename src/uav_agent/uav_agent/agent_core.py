@@ -218,13 +218,13 @@ class FormationAgent:
             return None
         self._release(now)
         path = self.own_path
-        slot = path.reference(min(now, float(path.times[-1])))
+        slot = path.reference(min(now, path.end_time))
         delayed = now - self.link.tau
         own = self.own_history.query(delayed) or (self.position, self.velocity)
         fresh = [n for n in self.input_ids
                  if now - self.last_heard.get(n, -np.inf) <= self.link.neighbour_timeout
                  and self.neighbour_modes.get(n) == MODE_FLYING
-                 and n in self.plan_paths and delayed < self.plan_paths[n].times[-1]]
+                 and n in self.plan_paths and delayed < self.plan_paths[n].end_time]
         reference, leader_heard = slot, False
         if self.follows_leader and self.config.leader in fresh:
             sample = self.histories[self.config.leader].query(delayed)
@@ -233,7 +233,7 @@ class FormationAgent:
                                                            sample[0], sample[1]), True
         fresh = [n for n in fresh if n in self.weights]
         heard, positions, velocities, weights, offsets, rates = [], [], [], [], [], []
-        if fresh and self.uav_id in self.plan_paths and delayed < self.plan_paths[self.uav_id].times[-1]:
+        if fresh and self.uav_id in self.plan_paths and delayed < self.plan_paths[self.uav_id].end_time:
             mine = self.plan_paths[self.uav_id].reference(delayed)
             for n in fresh:
                 sample = self.histories[n].query(delayed)
@@ -247,12 +247,12 @@ class FormationAgent:
                 offsets.append(mine.position - theirs.position)
                 rates.append(mine.velocity - theirs.velocity)
         k = len(heard)
+        neighbour_velocities = np.reshape(velocities, (k, 3))
         accel = agent_formation_accel(
             self.position, self.velocity, reference, own[0], own[1],
-            np.reshape(positions, (k, 3)), np.reshape(velocities, (k, 3)), np.asarray(weights, float),
+            np.reshape(positions, (k, 3)), neighbour_velocities, np.asarray(weights, float),
             np.reshape(offsets, (k, 3)), np.reshape(rates, (k, 3)), self.config.formation_gains)
-        disagreement = float(np.mean(np.linalg.norm(np.reshape(velocities, (k, 3)) - own[1], axis=1))) if k \
-            else float("nan")
+        disagreement = float(np.mean(np.linalg.norm(neighbour_velocities - own[1], axis=1))) if k else float("nan")
         deviation = self.position - np.asarray(slot.position, float)
-        return AgentCommand(np.asarray(accel, float), float(np.linalg.norm(deviation)), deviation, leader_heard,
+        return AgentCommand(np.asarray(accel, float), math.sqrt(deviation @ deviation), deviation, leader_heard,
                             disagreement, tuple(heard))

@@ -19,10 +19,13 @@ are subscribed once per process (StateRouter). For large swarms the process can 
 per-UAV topics for the world's batched ones (the per-message cost of DDS is most of the control
 loop's CPU): ``state_input: swarm_states`` takes every state of a control instant from one
 swarm_msgs/SwarmState on /swarm/states, and ``command_output: swarm_commands`` sends the
-process's commands of one state stamp as one swarm_msgs/SwarmCommand on /swarm/commands, once
-every agent of the process has answered that stamp (CommandBatch; a batch still incomplete
-``sync_timeout`` wall seconds after its first command goes out as it is). The launcher uses both
-for grouped agents; a single agent keeps the per-UAV topics (the standard interface).
+process's commands of one state stamp as one swarm_msgs/SwarmCommand on /swarm/commands and the
+formation statuses due then as one swarm_msgs/FormationStatusArray on /swarm/formation_status,
+once every agent of the process has answered that stamp (CommandBatch; a batch still incomplete
+``sync_timeout`` wall seconds after its first command goes out as it is); /uavN/formation_status
+then goes out only while someone subscribes to it (bags, the probe, ``ros2 topic echo``). The
+launcher uses both for grouped agents; a single agent keeps the per-UAV topics (the standard
+interface).
 
 Standard interfaces (``state_input: odometry``): the own and the neighbours' states come from
 nav_msgs/Odometry on /uavN/odom (remappable with ``--ros-args -r /uav3/odom:=/robot3/odom``):
@@ -54,9 +57,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 import swarm_topics as topics
-from swarm_msgs.msg import FormationStatus, SwarmCommand, SwarmPlan, SwarmState, UavState
+from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmCommand, SwarmPlan, SwarmState, UavState
 from swarm_topics.swarm_states import unpack_swarm_state
-from uav_agent.agent_core import FormationAgent, LinkSettings
+from uav_agent.agent_core import AgentCommand, FormationAgent, LinkSettings
 from uav_agent.consensus_cli import ConfigError, load_config
 from uav_agent.frames import body_to_world
 
@@ -166,29 +169,35 @@ class StateRouter:
 
 
 class CommandBatch:
-    """The commands of all the agents of one process with ``command_output: swarm_commands``.
+    """The commands and formation statuses of all the agents of one process with
+    ``command_output: swarm_commands``.
 
-    Each agent reports every own-state stamp it has answered (with its command, or None when it
-    has none: arrived, no plan yet). The batch of a stamp is published as one SwarmCommand once
-    every member has answered that stamp or a later one; a member's newer stamp first sends an
-    older incomplete batch, and :meth:`flush_stale` sends one older than ``timeout`` wall s.
+    Each agent reports every own-state stamp it has answered, with its command (None when it has
+    none: arrived, no plan yet) and its formation status if one is due. The batch of a stamp is
+    published as one SwarmCommand (and one FormationStatusArray) once every member has answered
+    that stamp or a later one; a member's newer stamp first sends an older incomplete batch, and
+    :meth:`flush_stale` sends one older than ``timeout`` wall s.
     """
 
     def __init__(self) -> None:
         self.members: dict[int, int] = {}  # uav_id -> newest stamp answered, ns
-        self.publisher = None
+        self.command_pub = self.status_pub = None
         self.stamp: Time | None = None
         self.stamp_ns = -1
         self.since = 0.0
         self.commands: dict[int, tuple[float, float, float]] = {}
+        self.statuses: list[FormationStatus] = []
 
     def join(self, node: Node, uav_id: int) -> None:
         """``uav_id``'s agent answers through this batch (the first member's node publishes)."""
-        if self.publisher is None:
-            self.publisher = node.create_publisher(SwarmCommand, topics.SWARM_COMMANDS, topics.CONTROL_QOS)
+        if self.command_pub is None:
+            self.command_pub = node.create_publisher(SwarmCommand, topics.SWARM_COMMANDS, topics.CONTROL_QOS)
+            self.status_pub = node.create_publisher(FormationStatusArray, topics.SWARM_FORMATION_STATUS,
+                                                    topics.STATUS_QOS)
         self.members[uav_id] = -1
 
-    def answer(self, uav_id: int, stamp: Time, acceleration: tuple[float, float, float] | None) -> None:
+    def answer(self, uav_id: int, stamp: Time, acceleration: tuple[float, float, float] | None,
+               status: FormationStatus | None = None) -> None:
         """``uav_id`` answered the state of ``stamp`` (a repeated stamp: the world asks again)."""
         stamp_ns = _nanoseconds(stamp)
         if stamp_ns != self.stamp_ns:
@@ -197,22 +206,32 @@ class CommandBatch:
         self.members[uav_id] = max(self.members[uav_id], stamp_ns)
         if acceleration is not None:
             self.commands[uav_id] = acceleration
+        if status is not None:
+            self.statuses.append(status)
         if min(self.members.values()) >= stamp_ns:
             self.flush()
 
     def flush(self) -> None:
-        """Publish the pending commands (if any) as one message."""
+        """Publish the pending commands and statuses (if any), one message each."""
         if self.commands:
             msg = SwarmCommand(uav_ids=list(self.commands))
             msg.header.stamp = self.stamp
             msg.header.frame_id = "world"
             msg.accelerations = [Vector3(x=x, y=y, z=z) for x, y, z in self.commands.values()]
-            self.publisher.publish(msg)
-        self.commands = {}
+            self.command_pub.publish(msg)
+        if self.statuses:
+            self.send_statuses(self.statuses)
+        self.commands, self.statuses = {}, []
+
+    def send_statuses(self, statuses: list[FormationStatus]) -> None:
+        """Publish formation statuses now (a holding agent's, outside any answer)."""
+        msg = FormationStatusArray(statuses=statuses)
+        msg.header.stamp = statuses[0].header.stamp
+        self.status_pub.publish(msg)
 
     def flush_stale(self, timeout: float) -> None:
         """Send a batch that waited ``timeout`` wall s for its missing members as it is."""
-        if self.commands and time.monotonic() - self.since > timeout:
+        if (self.commands or self.statuses) and time.monotonic() - self.since > timeout:
             self.flush()
 
 
@@ -427,21 +446,26 @@ class AgentNode(Node):
         self.holding = False
         self.arrived = msg.mode in (UavState.MODE_ARRIVED, UavState.MODE_COLLIDED)
         command = None if self.arrived else self.agent.command(stamp)
-        if command is None and self.batch is not None:
-            self.batch.answer(self.uav_id, msg.stamp, None)
-        if command is not None:
-            acceleration = tuple(map(float, command.acceleration))
-            self.last_command = (_nanoseconds(msg.stamp), (msg.stamp, acceleration, msg.velocity))
-            self._publish_command(msg.stamp, acceleration, msg.velocity)
+        status = None
         if stamp >= self.next_status:  # (the period starts with the first command, wherever start-up was)
             if command is not None or self.arrived:
                 self.next_status = stamp + float(self.get_parameter("status_period").value)
-            self._publish_status(msg.stamp, command, msg.mode)
+            status = self._status(msg.stamp, command, msg.mode)
+        if command is not None:
+            acceleration = tuple(map(float, command.acceleration))
+            self.last_command = (_nanoseconds(msg.stamp), (msg.stamp, acceleration, msg.velocity))
+            self._publish_command(msg.stamp, acceleration, msg.velocity, status)
+        elif self.batch is not None:
+            self.batch.answer(self.uav_id, msg.stamp, None, status)
+        if status is not None:
+            self._publish_status(status)
 
-    def _publish_command(self, stamp: Time, acceleration: tuple[float, float, float], velocity: np.ndarray) -> None:
-        """The command answering the state of ``stamp`` (and the velocity setpoint from that state's velocity)."""
+    def _publish_command(self, stamp: Time, acceleration: tuple[float, float, float], velocity: np.ndarray,
+                         status: FormationStatus | None = None) -> None:
+        """The command answering the state of ``stamp`` (and the velocity setpoint from that state's
+        velocity); a batch takes the status due with it."""
         if self.batch is not None:
-            self.batch.answer(self.uav_id, stamp, acceleration)
+            self.batch.answer(self.uav_id, stamp, acceleration, status)
         else:
             out = AccelStamped()
             out.header.stamp = stamp
@@ -457,7 +481,7 @@ class AgentNode(Node):
                 map(float, velocity + np.asarray(acceleration) * horizon)
             self.velocity_pub.publish(setpoint)
 
-    def _publish_status(self, stamp, command, mode: int) -> None:
+    def _status(self, stamp: Time, command: AgentCommand | None, mode: int) -> FormationStatus:
         dropped = self.agent.dropped
         status = FormationStatus(
             uav_id=self.uav_id, consensus_delay=float(self.agent.link.tau),
@@ -475,7 +499,12 @@ class AgentNode(Node):
         else:
             status.plan_deviation.x = status.plan_deviation.y = status.plan_deviation.z = float("nan")
         status.header.stamp = stamp
-        self.status_pub.publish(status)
+        return status
+
+    def _publish_status(self, status: FormationStatus) -> None:
+        """On /uavN/formation_status (batched: only while someone subscribes; the batch sends it)."""
+        if self.batch is None or self.status_pub.get_subscription_count():
+            self.status_pub.publish(status)
 
     def _watchdog(self) -> None:
         self._try_command()  # the sync timeout
@@ -485,7 +514,10 @@ class AgentNode(Node):
         if not self.holding and silent > float(self.get_parameter("state_timeout").value):
             self.holding = True
             self.get_logger().warn("no own state: holding (no commands) until the world is back")
-            self._publish_status(self.get_clock().now().to_msg(), None, UavState.MODE_HOLDING)
+            status = self._status(self.get_clock().now().to_msg(), None, UavState.MODE_HOLDING)
+            if self.batch is not None:
+                self.batch.send_statuses([status])
+            self._publish_status(status)
 
 
 def _spin(nodes: list[Node], stopping) -> None:

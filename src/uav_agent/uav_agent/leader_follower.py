@@ -245,6 +245,7 @@ class TimedPath:
         half = np.minimum(0.5 * dt[:-1], 0.5 * dt[1:])
         self._delta = np.r_[0.0, np.minimum(0.5 * self.blend_time, half), 0.0]  # per pose; ends unblended
         self._time_list = tt.tolist()
+        self.end_time = self._time_list[-1]  # s, the last pose's time (a float)
 
     @classmethod
     def from_speed(cls, waypoints: np.ndarray, speed: float, t0: float = 0.0, blend_time: float = 0.0) -> TimedPath:
