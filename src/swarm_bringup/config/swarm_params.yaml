@@ -58,6 +58,9 @@ recorder:
 
 /**/agent:
   ros__parameters:
-    use_sim_time: true
+    # The agent's time is the stamps of the states it answers: it reads no clock, so it needs no
+    # /clock subscription (one per agent node: 100 more shared-memory deliveries per control
+    # instant at 100 UAVs, measured as 16 % of world_sim's samples at 30 UAVs). true works too.
+    use_sim_time: false
     wait_for_neighbours: true       # command for stamp t once the neighbours' states of t are there
     sync_timeout: 1.0               # wall s to wait for them (and the plan in force) before commanding anyway

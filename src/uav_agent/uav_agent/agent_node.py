@@ -5,6 +5,7 @@ graph neighbours' states and, for a follower with the reference ``leader``, the 
 publishes the commanded acceleration (/uavN/cmd_accel, stamped with the state it answers) once
 per own-state stamp, and its formation status. With no own state for
 ``state_timeout`` wall seconds (world gone) it holds: it reports MODE_HOLDING until states return.
+Its time is the stamps of its inputs (it reads no clock; ``use_sim_time`` does not matter to it).
 
 The command for stamp t uses only messages stamped at or before t, whatever order they arrived
 in: it is computed once the own state of t, the state of t of every graph neighbour
@@ -298,6 +299,7 @@ class AgentNode(Node):
         self.waiting: StateSample | None = None  # own state whose command waits for its inputs
         self.waiting_since = 0.0
         self.own_stamp = -math.inf  # s, newest own state seen
+        self.own_stamp_msg = Time()  # the same as a stamp: the agent's time (it reads no clock)
         self.neighbour_stamps: dict[int, int] = {}  # ns, newest state seen per neighbour
         self.last_command: tuple[int, tuple[Time, tuple[float, float, float], np.ndarray]] | None = None
         # (stamp ns, (stamp, acceleration, own velocity)) of the last command sent
@@ -410,7 +412,8 @@ class AgentNode(Node):
             if stamp_ns == self.last_command[0]:
                 self._publish_command(*self.last_command[1])  # the world asks again (start-up heartbeat)
             return
-        self.own_stamp = max(self.own_stamp, _seconds(msg.stamp))
+        if _seconds(msg.stamp) > self.own_stamp:
+            self.own_stamp, self.own_stamp_msg = _seconds(msg.stamp), msg.stamp
         self.waiting, self.waiting_since = msg, time.monotonic()
         self._try_command()
 
@@ -514,7 +517,7 @@ class AgentNode(Node):
         if not self.holding and silent > float(self.get_parameter("state_timeout").value):
             self.holding = True
             self.get_logger().warn("no own state: holding (no commands) until the world is back")
-            status = self._status(self.get_clock().now().to_msg(), None, UavState.MODE_HOLDING)
+            status = self._status(self.own_stamp_msg, None, UavState.MODE_HOLDING)  # (since that state)
             if self.batch is not None:
                 self.batch.send_statuses([status])
             self._publish_status(status)
