@@ -115,6 +115,29 @@ def test_thirty_uavs_in_agent_groups(tmp_path):
     assert summary["agents_per_process"] == 10 and summary["agent_topics"] == "swarm"
 
 
+def test_a_hundred_uavs_fly_a_short_lockstep_run_in_agent_groups(tmp_path):
+    """Smoke test at scale: a generated 100-UAV swarm, 4 batched agent processes of 25, a derived
+    formation, 2 s of lockstep flight at the 0.1 s control period: every control instant answered
+    by all 100 agents, clean exit, no collision."""
+    scenario = tmp_path / "swarm100.yaml"
+    subprocess.run([sys.executable, "-m", "world_sim.scenario_generator", "--uavs", "100", "--seed", "0",
+                    "--size", "16", "--out", str(scenario)], cwd=REPO, check=True, capture_output=True, timeout=120)
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-m", "swarm_bringup.launcher", "run", str(scenario),
+                             "--algorithm", "straight", "--model", "double_integrator", "--agents-per-process", "25",
+                             "--timeout", "2", "--out", str(out)], cwd=REPO, capture_output=True, text=True,
+                            timeout=600)
+    summary = json.loads((out / "summary.json").read_text())
+    output = result.stdout + result.stderr
+    assert summary["stop_reason"] == "simulated-time timeout" and summary["samples"] == 21, output[-3000:]
+    assert (summary["agents_per_process"], summary["agent_topics"]) == (25, "swarm")
+    assert set(summary["process_exit_codes"]) == {"world_sim", "planner", "agents0-24", "agents25-49",
+                                                  "agents50-74", "agents75-99"}
+    assert set(summary["process_exit_codes"].values()) == {0}, (summary["process_exit_codes"], output[-3000:])
+    assert not any(summary["collided"].values()) and len(summary["collided"]) == 100
+    assert "silent" not in (out / "logs" / "world_sim.log").read_text()  # no agent missed an instant
+
+
 def test_late_joiner_receives_the_plan_and_replan_service_answers(tmp_path):
     """A subscriber that starts after the plan was published still gets it (transient local), and
     the /swarm/replan service answers."""
