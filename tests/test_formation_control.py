@@ -125,7 +125,7 @@ def test_beyond_the_flown_margin_the_formation_degrades(straight_paths):
 
 def test_grouped_agents_share_one_subscription_per_state_topic():
     from swarm_msgs.msg import SwarmState, UavState
-    from uav_agent.agent_node import StateRouter
+    from uav_agent.agent_io import StateRouter
 
     class Recorder:
         def __init__(self):
@@ -173,7 +173,7 @@ def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():
     from builtin_interfaces.msg import Time
 
     from swarm_msgs.msg import FormationStatus
-    from uav_agent.agent_node import CommandBatch
+    from uav_agent.agent_io import CommandBatch
 
     class Publisher:
         def __init__(self):

@@ -9,7 +9,7 @@ import pytest
 from nav_msgs.msg import Odometry
 
 from swarm_msgs.msg import UavState
-from uav_agent.agent_node import StateSample
+from uav_agent.agent_io import StateSample
 from uav_agent.frames import body_to_world
 
 HALF = math.sqrt(0.5)

@@ -15,18 +15,18 @@ at the first own state that names it (the world decides the instant); a repeated
 world's start-up heartbeat) gets the same command again.
 
 ``agent_node --group 0,1,2 --ros-args ...`` runs several agents in one process and executor
-(one DDS participant), for large swarms; each keeps its own node name /uavN/agent, and the states
-are subscribed once per process (StateRouter). For large swarms the process can also trade the
-per-UAV topics for the world's batched ones (the per-message cost of DDS is most of the control
-loop's CPU): ``state_input: swarm_states`` takes every state of a control instant from one
-swarm_msgs/SwarmState on /swarm/states, and ``command_output: swarm_commands`` sends the
-process's commands of one state stamp as one swarm_msgs/SwarmCommand on /swarm/commands and the
-formation statuses due then as one swarm_msgs/FormationStatusArray on /swarm/formation_status,
-once every agent of the process has answered that stamp (CommandBatch; a batch still incomplete
-``sync_timeout`` wall seconds after its first command goes out as it is); /uavN/formation_status
-then goes out only while someone subscribes to it (bags, the probe, ``ros2 topic echo``). The
-launcher uses both for grouped agents; a single agent keeps the per-UAV topics (the standard
-interface).
+(one DDS participant), for large swarms; each keeps its own node name /uavN/agent, and the
+states are subscribed once per process (agent_io.StateRouter). For large swarms the process can
+also trade the per-UAV topics for the world's batched ones (the per-message cost of DDS is most
+of the control loop's CPU): ``state_input: swarm_states`` takes every state of a control instant
+from one swarm_msgs/SwarmState on /swarm/states, and ``command_output: swarm_commands`` sends
+the process's commands of one state stamp as one swarm_msgs/SwarmCommand on /swarm/commands and
+the formation statuses due then as one swarm_msgs/FormationStatusArray on
+/swarm/formation_status, once every agent of the process has answered that stamp
+(agent_io.CommandBatch; a batch still incomplete ``sync_timeout`` wall seconds after its first
+command goes out as it is); /uavN/formation_status then goes out only while someone subscribes
+to it (bags, the probe, ``ros2 topic echo``). The launcher uses both for grouped agents; a single
+agent keeps the per-UAV topics (the standard interface).
 
 Standard interfaces (``state_input: odometry``): the own and the neighbours' states come from
 nav_msgs/Odometry on /uavN/odom (remappable with ``--ros-args -r /uav3/odom:=/robot3/odom``):
@@ -44,13 +44,11 @@ import argparse
 import math
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3
+from geometry_msgs.msg import AccelStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -58,11 +56,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 import swarm_topics as topics
-from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmCommand, SwarmPlan, SwarmState, UavState
-from swarm_topics.swarm_states import unpack_swarm_state
+from swarm_msgs.msg import FormationStatus, SwarmPlan, UavState
 from uav_agent.agent_core import AgentCommand, FormationAgent, LinkSettings
+from uav_agent.agent_io import CommandBatch, StateRouter, StateSample, nanoseconds, seconds
 from uav_agent.consensus_cli import ConfigError, load_config
-from uav_agent.frames import body_to_world
 
 PLANS_KEPT = 4  # swarm plans kept by id (the one in force and the ones announced after it)
 
@@ -79,161 +76,8 @@ LINK_PARAMETERS = {
 }
 
 
-def _seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def _nanoseconds(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def _xyz(vector) -> np.ndarray:
-    return np.array([vector.x, vector.y, vector.z])
-
-
 STATE_INPUTS = ("swarm", "swarm_states", "odometry")
 COMMAND_OUTPUTS = ("uav", "swarm_commands")
-
-
-@dataclass(frozen=True)
-class StateSample:
-    """One UAV state as the agent uses it, from a swarm_msgs/UavState or a nav_msgs/Odometry."""
-
-    uav_id: int
-    stamp: Time
-    position: np.ndarray  # m, world ENU
-    velocity: np.ndarray  # m/s, world ENU
-    mode: int  # UavState.MODE_*
-    plan_id: int  # the plan in force at this stamp (-1: none yet)
-
-    @classmethod
-    def from_state(cls, msg: UavState) -> StateSample:
-        """A swarm_msgs/UavState as it is."""
-        return cls(int(msg.uav_id), msg.header.stamp, _xyz(msg.position), _xyz(msg.velocity), int(msg.mode),
-                   int(msg.plan_id))
-
-    @classmethod
-    def from_odometry(cls, uav_id: int, msg: Odometry, plan_id: int) -> StateSample:
-        """A nav_msgs/Odometry: body-frame twist rotated into the world; ValueError if its attitude is unusable."""
-        q = msg.pose.pose.orientation
-        velocity = body_to_world((q.w, q.x, q.y, q.z), _xyz(msg.twist.twist.linear))
-        return cls(uav_id, msg.header.stamp, _xyz(msg.pose.pose.position), velocity, UavState.MODE_FLYING, plan_id)
-
-
-class StateRouter:
-    """The state subscriptions of all the agents of one process (``--group``), made once.
-
-    ``state_input: swarm``: one subscription per /uavN/state topic that an agent of the process
-    listens to; ``swarm_states``: one subscription to /swarm/states for the whole process. In a
-    chain with the leader reference, each state is wanted by its own agent, two neighbours and
-    (the leader's) every follower: either way each state is converted once and handed to every
-    agent of the process that listens to that UAV.
-    """
-
-    def __init__(self) -> None:
-        self.handlers: dict[int, list[Callable[[StateSample], None]]] = {}
-        self.batched_node: Node | None = None  # the node holding the /swarm/states subscription
-        self.malformed = 0
-
-    def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None], batched: bool) -> None:
-        """``handler`` gets every state of ``uav_id`` (the first listener's node holds the subscription)."""
-        if batched and self.batched_node is None:
-            self.batched_node = node
-            node.create_subscription(SwarmState, topics.SWARM_STATES, self._dispatch_all, topics.CONTROL_QOS)
-        if uav_id not in self.handlers:
-            self.handlers[uav_id] = []
-            if not batched:
-                node.create_subscription(UavState, topics.uav_state(uav_id),
-                                         lambda msg, uav_id=uav_id: self._dispatch(uav_id, msg), topics.CONTROL_QOS)
-        self.handlers[uav_id].append(handler)
-
-    def _dispatch(self, uav_id: int, msg: UavState) -> None:
-        sample = StateSample.from_state(msg)
-        for handler in self.handlers[uav_id]:
-            handler(sample)
-
-    def _dispatch_all(self, msg: SwarmState) -> None:
-        try:
-            states = unpack_swarm_state(msg)
-        except ValueError as error:
-            self.malformed += 1
-            self.batched_node.get_logger().warn(f"dropped a swarm state ({error}; {self.malformed} so far)",
-                                                throttle_duration_sec=5.0)
-            return
-        for row, uav_id in enumerate(states.uav_ids.tolist()):
-            handlers = self.handlers.get(uav_id)
-            if handlers:
-                sample = StateSample(uav_id, msg.header.stamp, states.positions[row].copy(),
-                                     states.velocities[row].copy(), int(states.modes[row]), states.plan_id)
-                for handler in handlers:
-                    handler(sample)
-
-
-class CommandBatch:
-    """The commands and formation statuses of all the agents of one process with
-    ``command_output: swarm_commands``.
-
-    Each agent reports every own-state stamp it has answered, with its command (None when it has
-    none: arrived, no plan yet) and its formation status if one is due. The batch of a stamp is
-    published as one SwarmCommand (and one FormationStatusArray) once every member has answered
-    that stamp or a later one; a member's newer stamp first sends an older incomplete batch, and
-    :meth:`flush_stale` sends one older than ``timeout`` wall s.
-    """
-
-    def __init__(self) -> None:
-        self.members: dict[int, int] = {}  # uav_id -> newest stamp answered, ns
-        self.command_pub = self.status_pub = None
-        self.stamp: Time | None = None
-        self.stamp_ns = -1
-        self.since = 0.0
-        self.commands: dict[int, tuple[float, float, float]] = {}
-        self.statuses: list[FormationStatus] = []
-
-    def join(self, node: Node, uav_id: int) -> None:
-        """``uav_id``'s agent answers through this batch (the first member's node publishes)."""
-        if self.command_pub is None:
-            self.command_pub = node.create_publisher(SwarmCommand, topics.SWARM_COMMANDS, topics.CONTROL_QOS)
-            self.status_pub = node.create_publisher(FormationStatusArray, topics.SWARM_FORMATION_STATUS,
-                                                    topics.STATUS_QOS)
-        self.members[uav_id] = -1
-
-    def answer(self, uav_id: int, stamp: Time, acceleration: tuple[float, float, float] | None,
-               status: FormationStatus | None = None) -> None:
-        """``uav_id`` answered the state of ``stamp`` (a repeated stamp: the world asks again)."""
-        stamp_ns = _nanoseconds(stamp)
-        if stamp_ns != self.stamp_ns:
-            self.flush()
-            self.stamp, self.stamp_ns, self.since = stamp, stamp_ns, time.monotonic()
-        self.members[uav_id] = max(self.members[uav_id], stamp_ns)
-        if acceleration is not None:
-            self.commands[uav_id] = acceleration
-        if status is not None:
-            self.statuses.append(status)
-        if min(self.members.values()) >= stamp_ns:
-            self.flush()
-
-    def flush(self) -> None:
-        """Publish the pending commands and statuses (if any), one message each."""
-        if self.commands:
-            msg = SwarmCommand(uav_ids=list(self.commands))
-            msg.header.stamp = self.stamp
-            msg.header.frame_id = "world"
-            msg.accelerations = [Vector3(x=x, y=y, z=z) for x, y, z in self.commands.values()]
-            self.command_pub.publish(msg)
-        if self.statuses:
-            self.send_statuses(self.statuses)
-        self.commands, self.statuses = {}, []
-
-    def send_statuses(self, statuses: list[FormationStatus]) -> None:
-        """Publish formation statuses now (a holding agent's, outside any answer)."""
-        msg = FormationStatusArray(statuses=statuses)
-        msg.header.stamp = statuses[0].header.stamp
-        self.status_pub.publish(msg)
-
-    def flush_stale(self, timeout: float) -> None:
-        """Send a batch that waited ``timeout`` wall s for its missing members as it is."""
-        if (self.commands or self.statuses) and time.monotonic() - self.since > timeout:
-            self.flush()
 
 
 class AgentNode(Node):
@@ -360,7 +204,7 @@ class AgentNode(Node):
     def _on_plan(self, msg: SwarmPlan) -> None:
         paths = {}
         for uav_id, path in zip(msg.uav_ids, msg.paths, strict=False):
-            paths[int(uav_id)] = (np.array([_seconds(p.header.stamp) for p in path.poses]),
+            paths[int(uav_id)] = (np.array([seconds(p.header.stamp) for p in path.poses]),
                                   np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
                                             for p in path.poses]).reshape(-1, 3))
         self.plans[int(msg.plan_id)] = paths
@@ -393,8 +237,8 @@ class AgentNode(Node):
     def _on_neighbour_state(self, msg: StateSample) -> None:
         if msg.uav_id in self.agent.histories:
             self.neighbour_stamps[msg.uav_id] = max(self.neighbour_stamps.get(msg.uav_id, -1),
-                                                    _nanoseconds(msg.stamp))
-        stamp = _seconds(msg.stamp)
+                                                    nanoseconds(msg.stamp))
+        stamp = seconds(msg.stamp)
         now = self.own_stamp if math.isfinite(self.own_stamp) else stamp
         reason = self.agent.on_neighbour_state(msg.uav_id, stamp, msg.position, msg.velocity, now, msg.mode)
         if reason is not None and reason != "injected_loss":
@@ -406,14 +250,14 @@ class AgentNode(Node):
             self.agent.dropped["unknown_id"] += 1
             self.get_logger().warn("dropped own state with a foreign uav_id", throttle_duration_sec=5.0)
             return
-        stamp_ns = _nanoseconds(msg.stamp)
+        stamp_ns = nanoseconds(msg.stamp)
         self.last_state_wall = time.monotonic()
         if self.last_command is not None and stamp_ns <= self.last_command[0]:
             if stamp_ns == self.last_command[0]:
                 self._publish_command(*self.last_command[1])  # the world asks again (start-up heartbeat)
             return
-        if _seconds(msg.stamp) > self.own_stamp:
-            self.own_stamp, self.own_stamp_msg = _seconds(msg.stamp), msg.stamp
+        if seconds(msg.stamp) > self.own_stamp:
+            self.own_stamp, self.own_stamp_msg = seconds(msg.stamp), msg.stamp
         self.waiting, self.waiting_since = msg, time.monotonic()
         self._try_command()
 
@@ -422,7 +266,7 @@ class AgentNode(Node):
             return False
         if not self.get_parameter("wait_for_neighbours").value:
             return True
-        stamp_ns = _nanoseconds(msg.stamp)
+        stamp_ns = nanoseconds(msg.stamp)
         return all(self.neighbour_stamps.get(n, -1) >= stamp_ns for n in self.agent.input_ids)
 
     def _try_command(self) -> None:
@@ -433,14 +277,14 @@ class AgentNode(Node):
             if time.monotonic() - self.waiting_since <= float(self.get_parameter("sync_timeout").value):
                 return
             self.sync_timeouts += 1
-            self.get_logger().warn(f"commanding t={_seconds(msg.stamp):.2f} s without every input "
+            self.get_logger().warn(f"commanding t={seconds(msg.stamp):.2f} s without every input "
                                    f"(neighbour states or plan {msg.plan_id}); {self.sync_timeouts} so far",
                                    throttle_duration_sec=5.0)
         self.waiting = None
         self._command_for(msg)
 
     def _command_for(self, msg: StateSample) -> None:
-        stamp = _seconds(msg.stamp)
+        stamp = seconds(msg.stamp)
         if not self.agent.on_own_state(stamp, msg.position, msg.velocity):
             self.get_logger().warn("dropped a non-finite own state", throttle_duration_sec=5.0)
             return
@@ -456,7 +300,7 @@ class AgentNode(Node):
             status = self._status(msg.stamp, command, msg.mode)
         if command is not None:
             acceleration = tuple(map(float, command.acceleration))
-            self.last_command = (_nanoseconds(msg.stamp), (msg.stamp, acceleration, msg.velocity))
+            self.last_command = (nanoseconds(msg.stamp), (msg.stamp, acceleration, msg.velocity))
             self._publish_command(msg.stamp, acceleration, msg.velocity, status)
         elif self.batch is not None:
             self.batch.answer(self.uav_id, msg.stamp, None, status)
