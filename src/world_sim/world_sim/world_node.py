@@ -4,10 +4,10 @@ on /uavN/cmd_accel, or a process's agents together as one swarm_msgs/SwarmComman
 /swarm/commands; unknown ids and non-finite values dropped, counted, warned).
 
 The states of a control instant go out as one swarm_msgs/SwarmState on /swarm/states (taken by the
-run monitor, the planner and grouped agents) and, while someone subscribes to it, as the swarm_msgs/UavState of
-each UAV on /uavN/state (the agents, recorders, foreign nodes, the ``ros2`` CLI); nav_msgs/Odometry
-likewise only while subscribed. Publishing is most of the control loop's CPU (measured), and a
-message nobody takes costs it all the same.
+run monitor, the planner and grouped agents) and, while someone subscribes to it, as the
+swarm_msgs/UavState of each UAV on /uavN/state (single agents, recorders, foreign nodes, the
+``ros2`` CLI); nav_msgs/Odometry likewise only while subscribed. Publishing is most of the
+control loop's CPU (measured), and a message nobody takes costs it all the same.
 
 The simulated clock stays at 0 until the plan is on /swarm/plan and every UAV's agent has sent
 a command (``wait_for_agents``), so runs start the same way however long start-up takes; until
@@ -403,15 +403,16 @@ class WorldNode(Node):
         modes = self.sim.modes
         pack_swarm_state(swarm, plan_id, self.ids, positions, velocities, heading, path_angle, speed, modes)
         for index, uav_id in enumerate(self.ids):
-            wanted_odometry = odometry and self.odom_pubs[index].get_subscription_count()
-            if wanted_odometry or self.state_pubs[index].get_subscription_count():
+            wanted_state = self.state_pubs[index].get_subscription_count() > 0
+            wanted_odometry = odometry and self.odom_pubs[index].get_subscription_count() > 0
+            if wanted_state or wanted_odometry:
                 state = UavState(uav_id=uav_id, heading=float(heading[index]),
                                  flight_path_angle=float(path_angle[index]), airspeed=float(speed[index]),
                                  mode=int(modes[index]), plan_id=plan_id)
                 state.header = swarm.header
                 state.position.x, state.position.y, state.position.z = map(float, positions[index])
                 state.velocity.x, state.velocity.y, state.velocity.z = map(float, velocities[index])
-                if self.state_pubs[index].get_subscription_count():
+                if wanted_state:
                     self.state_pubs[index].publish(state)
                 if wanted_odometry:
                     self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
