@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,8 +102,20 @@ def _finite(*arrays: NDArray) -> bool:
 
 def _finite_sample(stamp: float, position: NDArray, velocity: NDArray) -> bool:
     """Whether one state sample is finite (on Python floats: ~10x faster than numpy for (3,) rows)."""
-    return math.isfinite(stamp) and all(map(math.isfinite, np.ravel(position).tolist())) \
-        and all(map(math.isfinite, np.ravel(velocity).tolist()))
+    return math.isfinite(stamp) and all(map(math.isfinite, np.asarray(position).ravel().tolist())) \
+        and all(map(math.isfinite, np.asarray(velocity).ravel().tolist()))
+
+
+def timed_plan(paths: Mapping[int, tuple[NDArray, NDArray]], blend_time: float) -> dict[int, TimedPath | tuple]:
+    """A swarm plan's (times, waypoints) as TimedPaths, built once for all the agents of a process
+    (a malformed path stays as it is: :meth:`FormationAgent.set_plan` rejects and counts it)."""
+    timed: dict[int, TimedPath | tuple] = {}
+    for uav, (times, waypoints) in paths.items():
+        try:
+            timed[uav] = TimedPath(times, waypoints, blend_time=blend_time)
+        except ValueError:
+            timed[uav] = (times, waypoints)
+    return timed
 
 
 class FormationAgent:
@@ -145,9 +158,13 @@ class FormationAgent:
             return None
         return TimedPath(times, waypoints, blend_time=self.link.blend_time)
 
-    def set_plan(self, plan_id: int, paths: dict[int, tuple[NDArray, NDArray]]) -> bool:
-        """All UAVs' planned (times, waypoints) of a swarm plan: the neighbours' references."""
-        timed = {uav: self._timed_path(t, w) for uav, (t, w) in paths.items()}
+    def set_plan(self, plan_id: int, paths: Mapping[int, tuple[NDArray, NDArray] | TimedPath]) -> bool:
+        """All UAVs' planned (times, waypoints) of a swarm plan: the neighbours' references.
+
+        A value may be a TimedPath already, built with the link's ``blend_time`` (:func:`timed_plan`):
+        the agents of one process then share a plan's paths, and each path's last reference."""
+        timed = {uav: path if isinstance(path, TimedPath) else self._timed_path(*path)
+                 for uav, path in paths.items()}
         if any(path is None for path in timed.values()) or self.uav_id not in timed:
             return False
         self.plan_paths, self.plan_id = timed, plan_id
@@ -200,6 +217,8 @@ class FormationAgent:
         return None
 
     def _release(self, now: float) -> None:
+        if not self.pending:
+            return
         ready = [item for item in self.pending if item[0] <= now]
         self.pending = [item for item in self.pending if item[0] > now]
         for _, sender, stamp, position, velocity, mode in ready:
@@ -222,7 +241,7 @@ class FormationAgent:
         delayed = now - self.link.tau
         own = self.own_history.query(delayed) or (self.position, self.velocity)
         fresh = [n for n in self.input_ids
-                 if now - self.last_heard.get(n, -np.inf) <= self.link.neighbour_timeout
+                 if now - self.last_heard.get(n, -math.inf) <= self.link.neighbour_timeout
                  and self.neighbour_modes.get(n) == MODE_FLYING
                  and n in self.plan_paths and delayed < self.plan_paths[n].end_time]
         reference, leader_heard = slot, False
@@ -247,12 +266,13 @@ class FormationAgent:
                 offsets.append(mine.position - theirs.position)
                 rates.append(mine.velocity - theirs.velocity)
         k = len(heard)
-        neighbour_velocities = np.reshape(velocities, (k, 3))
+        neighbour_velocities = np.array(velocities, float).reshape(k, 3)
         accel = agent_formation_accel(
             self.position, self.velocity, reference, own[0], own[1],
-            np.reshape(positions, (k, 3)), neighbour_velocities, np.asarray(weights, float),
-            np.reshape(offsets, (k, 3)), np.reshape(rates, (k, 3)), self.config.formation_gains)
-        disagreement = float(np.mean(np.linalg.norm(neighbour_velocities - own[1], axis=1))) if k else float("nan")
+            np.array(positions, float).reshape(k, 3), neighbour_velocities, np.array(weights, float),
+            np.array(offsets, float).reshape(k, 3), np.array(rates, float).reshape(k, 3),
+            self.config.formation_gains)
+        disagreement = float(np.linalg.norm(neighbour_velocities - own[1], axis=1).mean()) if k else math.nan
         deviation = self.position - np.asarray(slot.position, float)
         return AgentCommand(np.asarray(accel, float), math.sqrt(deviation @ deviation), deviation, leader_heard,
                             disagreement, tuple(heard))

@@ -2,8 +2,9 @@
 
 StateSample is one UAV state as the agent uses it (from a swarm_msgs/UavState, a packed
 swarm_msgs/SwarmState row or a nav_msgs/Odometry). StateRouter subscribes once per process to the
-states its agents listen to; CommandBatch sends a process's commands and formation statuses of one
-state stamp as one message each (see agent_node's module docstring for when they are used).
+states its agents listen to, PlanStore to the swarm plan; CommandBatch sends a process's commands
+and formation statuses of one state stamp as one message each (see agent_node's module docstring
+for when they are used).
 """
 
 from __future__ import annotations
@@ -19,9 +20,13 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 import swarm_topics as topics
-from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmCommand, SwarmState, UavState
+from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmCommand, SwarmPlan, SwarmState, UavState
 from swarm_topics.swarm_states import unpack_swarm_state
+from uav_agent.agent_core import timed_plan
 from uav_agent.frames import body_to_world
+from uav_agent.leader_follower import TimedPath
+
+PLANS_KEPT = 4  # swarm plans kept by id (the one in force and the ones announced after it)
 
 
 def seconds(stamp) -> float:
@@ -108,6 +113,46 @@ class StateRouter:
                                      states.velocities[row].copy(), int(states.modes[row]), states.plan_id)
                 for handler in handlers:
                     handler(sample)
+
+
+class PlanStore:
+    """The swarm plans of all the agents of one process: /swarm/plan subscribed and converted once.
+
+    Keeps the last PLANS_KEPT plans by id as {uav id: (pose times (P,), waypoints (P, 3))}, and
+    builds each plan's TimedPaths once per blend time for all the agents (agent_core.timed_plan):
+    they share the paths, and so each path's reference at one instant is computed once.
+    """
+
+    def __init__(self) -> None:
+        self.plans: dict[int, dict[int, tuple[np.ndarray, np.ndarray]]] = {}
+        self._timed: dict[tuple[int, float], dict[int, TimedPath | tuple]] = {}
+        self._listeners: list[Callable[[], None]] = []
+
+    def listen(self, node: Node, on_plan: Callable[[], None]) -> None:
+        """``on_plan()`` after every new plan (the first listener's node holds the subscription)."""
+        if not self._listeners:
+            node.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
+        self._listeners.append(on_plan)
+
+    def _on_plan(self, msg: SwarmPlan) -> None:
+        plan_id, paths = int(msg.plan_id), {}
+        for uav_id, path in zip(msg.uav_ids, msg.paths, strict=False):
+            paths[int(uav_id)] = (np.array([seconds(p.header.stamp) for p in path.poses]),
+                                  np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
+                                            for p in path.poses]).reshape(-1, 3))
+        self.plans[plan_id] = paths
+        for old in sorted(self.plans)[:-PLANS_KEPT]:
+            del self.plans[old]
+        self._timed = {key: timed for key, timed in self._timed.items() if key[0] in self.plans and key[0] != plan_id}
+        for on_plan in self._listeners:
+            on_plan()
+
+    def timed(self, plan_id: int, blend_time: float) -> dict[int, TimedPath | tuple]:
+        """Plan ``plan_id``'s paths as TimedPaths (a malformed one as it came: the agent rejects it)."""
+        key = (plan_id, blend_time)
+        if key not in self._timed:
+            self._timed[key] = timed_plan(self.plans[plan_id], blend_time)
+        return self._timed[key]
 
 
 class CommandBatch:

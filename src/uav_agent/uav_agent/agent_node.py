@@ -56,12 +56,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 import swarm_topics as topics
-from swarm_msgs.msg import FormationStatus, SwarmPlan, UavState
+from swarm_msgs.msg import FormationStatus, UavState
 from uav_agent.agent_core import AgentCommand, FormationAgent, LinkSettings
-from uav_agent.agent_io import CommandBatch, StateRouter, StateSample, nanoseconds, seconds
+from uav_agent.agent_io import CommandBatch, PlanStore, StateRouter, StateSample, nanoseconds, seconds
 from uav_agent.consensus_cli import ConfigError, load_config
-
-PLANS_KEPT = 4  # swarm plans kept by id (the one in force and the ones announced after it)
 
 LINK_PARAMETERS = {
     "communication_delay": ("tau", "Delay tau used by the consensus protocol, s (>= 0; < 0: formation config)"),
@@ -76,6 +74,7 @@ LINK_PARAMETERS = {
 }
 
 
+RUNTIME_SETTINGS = ("wait_for_neighbours", "sync_timeout", "status_period", "setpoint_horizon", "state_timeout")
 STATE_INPUTS = ("swarm", "swarm_states", "odometry")
 COMMAND_OUTPUTS = ("uav", "swarm_commands")
 
@@ -84,7 +83,7 @@ class AgentNode(Node):
     """ROS wrapper of one FormationAgent."""
 
     def __init__(self, uav_id: int | None = None, router: StateRouter | None = None,
-                 batch: CommandBatch | None = None) -> None:
+                 batch: CommandBatch | None = None, plan_store: PlanStore | None = None) -> None:
         namespace = topics.uav_namespace(uav_id) if uav_id is not None else None
         overrides = [Parameter("uav_id", value=uav_id)] if uav_id is not None else []
         super().__init__("agent", **({"namespace": namespace} if namespace else {}),
@@ -134,11 +133,14 @@ class AgentNode(Node):
         self.agent = FormationAgent(self.uav_id, self.config, self._link_settings({}),
                                     seed=int(self.get_parameter("seed").value))
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._read_settings)
+        self._read_settings()
         self.holding = True
         self.last_state_wall = -math.inf
         self.next_status = 0.0
         self.arrived = False
-        self.plans: dict[int, dict[int, tuple[np.ndarray, np.ndarray]]] = {}
+        self.plan_store = plan_store or PlanStore()
+        self.plans = self.plan_store.plans  # {plan id: {uav id: (times, waypoints)}}, shared by the process
         self.applied_plan: int | None = None
         self.waiting: StateSample | None = None  # own state whose command waits for its inputs
         self.waiting_since = 0.0
@@ -169,7 +171,7 @@ class AgentNode(Node):
                                          lambda msg, uav_id=uav_id, handle=handle: self._on_odometry(uav_id, msg,
                                                                                                      handle),
                                          topics.ODOMETRY_INPUT_QOS)
-        self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
+        self.plan_store.listen(self, self._try_command)
         self.create_timer(0.1, self._watchdog, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _link_settings(self, changes: dict) -> LinkSettings:
@@ -180,6 +182,10 @@ class AgentNode(Node):
                 value = self.config.tau
             values[field] = value
         return LinkSettings(**values)
+
+    def _read_settings(self, _params: list | None = None) -> None:
+        """The parameters read at every state, as plain values (refreshed after each accepted change)."""
+        self.settings = {name: self.get_parameter(name).value for name in RUNTIME_SETTINGS}
 
     def _on_set_parameters(self, params: list) -> SetParametersResult:
         changes = {p.name: p.value for p in params if p.name in LINK_PARAMETERS}
@@ -201,22 +207,12 @@ class AgentNode(Node):
             return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
 
-    def _on_plan(self, msg: SwarmPlan) -> None:
-        paths = {}
-        for uav_id, path in zip(msg.uav_ids, msg.paths, strict=False):
-            paths[int(uav_id)] = (np.array([seconds(p.header.stamp) for p in path.poses]),
-                                  np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
-                                            for p in path.poses]).reshape(-1, 3))
-        self.plans[int(msg.plan_id)] = paths
-        for old in sorted(self.plans)[:-PLANS_KEPT]:
-            del self.plans[old]
-        self._try_command()
-
     def _apply_plan(self, plan_id: int, now: float) -> None:
         """Make ``plan_id`` the plan flown from ``now`` (own path re-anchored at the current position)."""
         paths = self.plans[plan_id]
         self.applied_plan = plan_id
-        if self.uav_id not in paths or not self.agent.set_plan(plan_id, paths) \
+        if self.uav_id not in paths \
+                or not self.agent.set_plan(plan_id, self.plan_store.timed(plan_id, self.agent.link.blend_time)) \
                 or not self.agent.set_own_path(*paths[self.uav_id], now):
             self.get_logger().warn(f"rejected swarm plan {plan_id} (malformed or without UAV {self.uav_id})",
                                    throttle_duration_sec=5.0)
@@ -264,7 +260,7 @@ class AgentNode(Node):
     def _inputs_complete(self, msg: StateSample) -> bool:
         if msg.plan_id >= 0 and msg.plan_id not in self.plans:
             return False
-        if not self.get_parameter("wait_for_neighbours").value:
+        if not self.settings["wait_for_neighbours"]:
             return True
         stamp_ns = nanoseconds(msg.stamp)
         return all(self.neighbour_stamps.get(n, -1) >= stamp_ns for n in self.agent.input_ids)
@@ -274,7 +270,7 @@ class AgentNode(Node):
         if msg is None:
             return
         if not self._inputs_complete(msg):
-            if time.monotonic() - self.waiting_since <= float(self.get_parameter("sync_timeout").value):
+            if time.monotonic() - self.waiting_since <= float(self.settings["sync_timeout"]):
                 return
             self.sync_timeouts += 1
             self.get_logger().warn(f"commanding t={seconds(msg.stamp):.2f} s without every input "
@@ -296,7 +292,7 @@ class AgentNode(Node):
         status = None
         if stamp >= self.next_status:  # (the period starts with the first command, wherever start-up was)
             if command is not None or self.arrived:
-                self.next_status = stamp + float(self.get_parameter("status_period").value)
+                self.next_status = stamp + float(self.settings["status_period"])
             status = self._status(msg.stamp, command, msg.mode)
         if command is not None:
             acceleration = tuple(map(float, command.acceleration))
@@ -323,7 +319,7 @@ class AgentNode(Node):
             setpoint = TwistStamped()
             setpoint.header.stamp = stamp
             setpoint.header.frame_id = self.world_frame or "world"
-            horizon = float(self.get_parameter("setpoint_horizon").value)
+            horizon = float(self.settings["setpoint_horizon"])
             setpoint.twist.linear.x, setpoint.twist.linear.y, setpoint.twist.linear.z = \
                 map(float, velocity + np.asarray(acceleration) * horizon)
             self.velocity_pub.publish(setpoint)
@@ -356,9 +352,9 @@ class AgentNode(Node):
     def _watchdog(self) -> None:
         self._try_command()  # the sync timeout
         if self.batch is not None:
-            self.batch.flush_stale(float(self.get_parameter("sync_timeout").value))
+            self.batch.flush_stale(float(self.settings["sync_timeout"]))
         silent = time.monotonic() - self.last_state_wall
-        if not self.holding and silent > float(self.get_parameter("state_timeout").value):
+        if not self.holding and silent > float(self.settings["state_timeout"]):
             self.holding = True
             self.get_logger().warn("no own state: holding (no commands) until the world is back")
             status = self._status(self.own_stamp_msg, None, UavState.MODE_HOLDING)  # (since that state)
@@ -396,8 +392,9 @@ def run(args: list[str] | None = None) -> int:
         topics.init(argv)
         try:
             if not stopping.is_set():
-                router, batch = StateRouter(), CommandBatch()
-                nodes = [AgentNode(uav_id, router, batch) for uav_id in group] if group else [AgentNode()]
+                router, batch, plan_store = StateRouter(), CommandBatch(), PlanStore()
+                nodes = [AgentNode(uav_id, router, batch, plan_store) for uav_id in group] if group \
+                    else [AgentNode()]
                 _spin(nodes, stopping)
         except ConfigError as error:
             if stopping.is_set():

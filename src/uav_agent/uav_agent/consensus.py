@@ -69,10 +69,10 @@ class StateHistory:
         self.dim = int(dim)
         self.max_extrapolation = float(max_extrapolation)
         # the samples are rows [start, start + count) of buffers twice the capacity: dropping the oldest
-        # moves ``start``, and the rows are moved back to 0 only when the window reaches the end
+        # moves ``start``, and the rows are moved back to 0 only when the window reaches the end; a
+        # state row is (position, velocity), so that one interpolation covers both
         self._t = np.empty(2 * self.capacity)
-        self._x = np.empty((2 * self.capacity, self.dim))
-        self._v = np.empty((2 * self.capacity, self.dim))
+        self._states = np.empty((2 * self.capacity, 2 * self.dim))
         self._start = 0
         self._count = 0
 
@@ -97,7 +97,7 @@ class StateHistory:
         """Move the window to row 0 when its next row would be past the buffers' end."""
         s, c = self._start, self._count
         if s + c == self._t.shape[0]:
-            self._t[:c], self._x[:c], self._v[:c] = self._t[s:s + c], self._x[s:s + c], self._v[s:s + c]
+            self._t[:c], self._states[:c] = self._t[s:s + c], self._states[s:s + c]
             self._start = 0
 
     def add(self, t: float, position: np.ndarray, velocity: np.ndarray) -> bool:
@@ -108,13 +108,13 @@ class StateHistory:
             raise ValueError(f"position/velocity: must have {self.dim} components")
         if not (math.isfinite(t) and all(map(math.isfinite, x.tolist())) and all(map(math.isfinite, v.tolist()))):
             raise ValueError("sample: t, position and velocity must be finite")
-        s, c = self._start, self._count
+        s, c, d = self._start, self._count, self.dim
         if c == 0 or t > self._t[s + c - 1]:  # in time order: appended
             i = c
         else:
             i = int(np.searchsorted(self._t[s:s + c], t))
             if self._t[s + i] == t:
-                self._x[s + i], self._v[s + i] = x, v
+                self._states[s + i, :d], self._states[s + i, d:] = x, v
                 return True
         if c == self.capacity:
             if i == 0:
@@ -124,15 +124,15 @@ class StateHistory:
         s, c = self._start, self._count
         if i < c:  # shift the later samples one row up
             self._t[s + i + 1:s + c + 1] = self._t[s + i:s + c].copy()
-            self._x[s + i + 1:s + c + 1] = self._x[s + i:s + c].copy()
-            self._v[s + i + 1:s + c + 1] = self._v[s + i:s + c].copy()
-        self._t[s + i], self._x[s + i], self._v[s + i] = t, x, v
+            self._states[s + i + 1:s + c + 1] = self._states[s + i:s + c].copy()
+        self._t[s + i] = t
+        self._states[s + i, :d], self._states[s + i, d:] = x, v
         self._count = c + 1
         return True
 
     def query(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         """(position, velocity) at time t (linear interpolation), or None if unavailable."""
-        s, c = self._start, self._count
+        s, c, d = self._start, self._count, self.dim
         if c == 0 or t < self._t[s]:
             return None
         last = s + c - 1
@@ -140,10 +140,12 @@ class StateHistory:
             dt = t - self._t[last]
             if dt > self.max_extrapolation:
                 return None
-            return self._x[last] + dt * self._v[last], self._v[last].copy()
+            row = self._states[last]
+            return row[:d] + dt * row[d:], row[d:].copy()
         j = s + int(np.searchsorted(self._t[s:s + c], t, side="right")) - 1
         w = (t - self._t[j]) / (self._t[j + 1] - self._t[j])
-        return (1 - w) * self._x[j] + w * self._x[j + 1], (1 - w) * self._v[j] + w * self._v[j + 1]
+        row = (1 - w) * self._states[j] + w * self._states[j + 1]
+        return row[:d], row[d:]
 
 
 class NeighbourHistories:

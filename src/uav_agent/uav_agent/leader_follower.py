@@ -246,6 +246,7 @@ class TimedPath:
         self._delta = np.r_[0.0, np.minimum(0.5 * self.blend_time, half), 0.0]  # per pose; ends unblended
         self._time_list = tt.tolist()
         self.end_time = self._time_list[-1]  # s, the last pose's time (a float)
+        self._last_query: tuple[float, Reference] | None = None  # (t, reference): see _reference_at
 
     @classmethod
     def from_speed(cls, waypoints: np.ndarray, speed: float, t0: float = 0.0, blend_time: float = 0.0) -> TimedPath:
@@ -258,7 +259,7 @@ class TimedPath:
 
     def reference(self, t: float | np.ndarray) -> Reference:
         """Reference at time(s) t (any shape S) → arrays (*S, 3); linear extrapolation outside the poses."""
-        if np.ndim(t) == 0:
+        if isinstance(t, float) or np.ndim(t) == 0:
             return self._reference_at(float(t))
         t = np.asarray(t, dtype=float)
         tt, w = self.times, self.waypoints
@@ -281,7 +282,18 @@ class TimedPath:
         return Reference(pos, vel, acc)
 
     def _reference_at(self, t: float) -> Reference:
-        """:meth:`reference` at one time, the same arithmetic on (3,) rows (an agent's every command)."""
+        """:meth:`reference` at one time, the same arithmetic on (3,) rows (an agent's every command).
+
+        The last answer is kept: the agents of one process share a plan's paths, and each UAV's
+        reference at t - tau is asked for by its own agent and its neighbours' (the arrays returned
+        are shared, read-only by convention)."""
+        if self._last_query is not None and self._last_query[0] == t:
+            return self._last_query[1]
+        reference = self._evaluate_at(t)
+        self._last_query = (t, reference)
+        return reference
+
+    def _evaluate_at(self, t: float) -> Reference:
         tt, w, last = self._time_list, self.waypoints, len(self._time_list) - 2
         k = min(max(bisect_right(tt, t) - 1, 0), last)
         pos, vel, acc = w[k] + self._vel[k] * (t - tt[k]), self._vel[k], np.zeros(3)

@@ -49,7 +49,7 @@ def probe_main(argv: list[str]) -> int:
     from geometry_msgs.msg import AccelStamped
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
 
@@ -152,7 +152,7 @@ def probe_main(argv: list[str]) -> int:
 
         world_parameters.call_async(request).add_done_callback(done)
 
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()  # (the probe is in the measured machine: its CPU is the run's)
     executor.add_node(node)
     print("probe ready", flush=True)
     began = time.monotonic()
