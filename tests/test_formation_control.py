@@ -216,3 +216,79 @@ def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():
     assert publisher.sent[4:] == [(3, [1], [4.0])]
     batch.send_statuses([FormationStatus(uav_id=1, mode=2)])  # a holding agent's status goes out at once
     assert statuses.sent[1:] == [(0, [1])]
+
+
+def test_the_agents_of_a_process_share_one_plan_subscription_and_its_paths():
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path as PathMsg
+
+    from swarm_msgs.msg import SwarmPlan
+    from uav_agent.agent_io import PLANS_KEPT, PlanStore
+
+    class FakeNode:
+        def __init__(self):
+            self.subscriptions = []
+
+        def create_subscription(self, msg_type, topic, callback, qos):
+            self.subscriptions.append((msg_type, topic, callback))
+
+    def plan_msg(plan_id, times):
+        msg = SwarmPlan(plan_id=plan_id, uav_ids=[0, 1])
+        for uav in (0, 1):
+            poses = []
+            for k, t in enumerate(times):
+                pose = PoseStamped()
+                pose.header.stamp.sec, pose.pose.position.x, pose.pose.position.y = t, 100.0 * k, 50.0 * uav
+                poses.append(pose)
+            msg.paths.append(PathMsg(poses=poses))
+        return msg
+
+    store, first, second, calls = PlanStore(), FakeNode(), FakeNode(), []
+    store.listen(first, lambda: calls.append("first"))
+    store.listen(second, lambda: calls.append("second"))
+    assert [topic for _, topic, _ in first.subscriptions] == ["/swarm/plan"] and second.subscriptions == []
+    first.subscriptions[0][2](plan_msg(1, [0, 10, 20]))
+    assert calls == ["first", "second"]
+    times, waypoints = store.plans[1][1]
+    assert times.tolist() == [0.0, 10.0, 20.0] and waypoints[:, :2].tolist() == [[0, 50], [100, 50], [200, 50]]
+    timed = store.timed(1, 10.0)
+    assert store.timed(1, 10.0) is timed and store.timed(1, 0.0) is not timed  # built once per blend time
+    agents = [FormationAgent(uav, CONFIG, LinkSettings(blend_time=10.0)) for uav in (0, 1)]
+    assert all(agent.set_plan(1, timed) for agent in agents)
+    assert agents[0].plan_paths[1] is agents[1].plan_paths[1]  # one path object for the process
+    first.subscriptions[0][2](plan_msg(2, [0, 10, 10]))  # non-increasing times: rejected by every agent
+    assert isinstance(store.timed(2, 10.0)[0], tuple) and not agents[0].set_plan(2, store.timed(2, 10.0))
+    assert agents[0].dropped["plans_rejected"] == 2 and agents[0].plan_id == 1
+    for plan_id in range(3, 3 + PLANS_KEPT):
+        first.subscriptions[0][2](plan_msg(plan_id, [0, 10, 20]))
+    assert sorted(store.plans) == list(range(3, 3 + PLANS_KEPT))
+
+
+def test_shared_plan_paths_give_the_same_commands_as_each_agents_own():
+    """The TimedPath memo and the shared paths change no number (loss and jitter on, chain of 9)."""
+    from uav_agent.agent_core import timed_plan
+
+    plan = {uav: (np.array([0.0, 40.0, 80.0, 200.0]),
+                  np.array([[0, 100.0 * uav, 500], [1600, 100.0 * uav + 60, 520], [3200, 100.0 * uav, 500],
+                            [8000, 100.0 * uav, 500]])) for uav in range(9)}
+    link = LinkSettings(tau=0.25, extra_delay=0.05, delay_jitter=0.1, loss_probability=0.2, blend_time=10.0)
+
+    def fly(paths_of):
+        agents = [FormationAgent(uav, CONFIG, link, seed=3) for uav in range(9)]
+        for agent in agents:
+            assert agent.set_plan(0, paths_of()) and agent.set_own_path(*plan[agent.uav_id], now=0.0)
+        commands = []
+        for step in range(120):
+            now = 0.1 * step
+            states = {uav: (np.array([40.0 * now + 3 * np.sin(uav + now), 100.0 * uav + np.cos(now * uav), 500.0]),
+                            np.array([40.0, 0.1 * uav, 0.0])) for uav in range(9)}
+            for agent in agents:
+                for sender in agent.input_ids:
+                    agent.on_neighbour_state(sender, now, *states[sender], now=now, mode=1)
+                agent.on_own_state(now, *states[agent.uav_id])
+                command = agent.command(now)
+                commands.append([*command.acceleration, command.formation_error, command.velocity_disagreement])
+        return np.array(commands)
+
+    shared = timed_plan(plan, link.blend_time)
+    np.testing.assert_array_equal(fly(lambda: shared), fly(lambda: plan))

@@ -88,6 +88,7 @@ def monitor_run(scenario: Scenario, processes, *, timeout: float, real_time_fact
                 batched_status: bool = False) -> RunOutcome:
     """Spin the monitor until the run is over; return its metrics (with the relative formation
     metrics over ``graph`` = (edges, leader)) and why it stopped."""
+    topics.yield_to_control_loop()  # (the nodes were started already: they keep their priority)
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # the launcher handles SIGINT/SIGTERM
     node = RunMonitor(scenario, batched_status)
     executor = EventsExecutor()  # it takes every state of the run: the executor with the least CPU per callback

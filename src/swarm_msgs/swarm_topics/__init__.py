@@ -198,6 +198,22 @@ def exit_after_stop(stopping: threading.Event) -> None:
 SPIN_SLICE = 0.1  # s: a stop signal ends the spin within this much wall time
 
 
+OBSERVER_NICENESS = 5  # the run monitor's and the benchmark probe's scheduling niceness
+
+
+def yield_to_control_loop(niceness: int = OBSERVER_NICENESS) -> None:
+    """Lower the calling thread's CPU priority to ``niceness`` (never raise it), before rclpy starts
+    its threads (they inherit it): an observer of a run (the launcher's monitor, the benchmark's
+    probe) takes every state too, and with the cores busy it then waits for the nodes of the
+    control loop instead of competing with them at each control instant. Linux niceness is per
+    thread; elsewhere, or if refused, nothing changes."""
+    try:
+        thread = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, thread, max(niceness, os.getpriority(os.PRIO_PROCESS, thread)))
+    except (AttributeError, OSError):
+        pass
+
+
 def init(args: list[str] | None) -> None:
     """``rclpy.init`` without rclpy's signal handlers: :func:`node_process`'s handler stops the spin."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
