@@ -183,3 +183,29 @@ def test_launcher_runs_the_swarm_on_the_callers_domain(sandbox, tmp_path):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["ros_domain_id"] == str(d2)
     assert launcher.returncode == 1 and "timeout" in summary["stop_reason"], output[-3000:]
+
+
+def test_an_observer_thread_yields_the_cpu_and_never_raises_its_priority():
+    """swarm_topics.yield_to_control_loop: the calling thread only (Linux niceness is per thread)."""
+    import threading
+
+    import swarm_topics as topics
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("per-thread niceness is Linux's")
+    seen = {}
+
+    def observer(name: str, start: int) -> None:
+        me = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, me, start)
+        topics.yield_to_control_loop(5)
+        seen[name] = os.getpriority(os.PRIO_PROCESS, me)
+
+    main_before = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())  # (a thread starts with it)
+    nicer = min(max(main_before, 5) + 3, 19)
+    for name, start in (("as started", main_before), ("already nicer", nicer)):
+        thread = threading.Thread(target=observer, args=(name, start))
+        thread.start()
+        thread.join()
+    assert seen == {"as started": max(main_before, 5), "already nicer": nicer}
+    assert os.getpriority(os.PRIO_PROCESS, threading.get_native_id()) == main_before  # other threads keep theirs
