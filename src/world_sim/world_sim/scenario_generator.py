@@ -74,18 +74,15 @@ def generate_scenario(n_uavs: int, seed: int, size_km: float | None = None, n_ob
     peaks = {key: np.round(value, 1) for key, value in peaks.items()}
     terrain = GaussianTerrain(peaks["height"], peaks["centre"], peaks["sigma"])
     y0 = (breadth - width) / 2.0
-    order = lateral_order(n_uavs)
-    lateral = {uav_id: y0 + index * SPACING for index, uav_id in enumerate(order)}
+    lateral = np.empty(n_uavs)  # y of each UAV id, in the order of lateral_order
+    lateral[lateral_order(n_uavs)] = y0 + np.arange(n_uavs) * SPACING
     goal_x = 0.9 * size
-    goal_ys = np.array([lateral[i] for i in range(n_uavs)])
-    goal_z = float(np.max(terrain.height(np.full(n_uavs, goal_x), goal_ys))) + GOAL_CLEARANCE
-    uavs = []
-    for uav_id in range(n_uavs):
-        y = lateral[uav_id]
-        ground = float(terrain.height(0.0, y))
-        uavs.append({"id": uav_id, "role": "leader" if uav_id == 0 else "follower",
-                     "start": [0.0, _round(y), _round(math.ceil(ground * 10) / 10)],
-                     "goal": [_round(goal_x), _round(y), _round(goal_z)]})
+    goal_z = float(np.max(terrain.height(np.full(n_uavs, goal_x), lateral))) + GOAL_CLEARANCE
+    grounds = terrain.height(np.zeros(n_uavs), lateral)
+    uavs = [{"id": uav_id, "role": "leader" if uav_id == 0 else "follower",
+             "start": [0.0, _round(y), _round(math.ceil(ground * 10) / 10)],
+             "goal": [_round(goal_x), _round(y), _round(goal_z)]}
+            for uav_id, (y, ground) in enumerate(zip(lateral.tolist(), grounds.tolist(), strict=True))]
     ends = np.array([[u[k][0], u[k][1]] for u in uavs for k in ("start", "goal")])
     cylinders = []
     attempts = 0
