@@ -198,15 +198,16 @@ def exit_after_stop(stopping: threading.Event) -> None:
 SPIN_SLICE = 0.1  # s: a stop signal ends the spin within this much wall time
 
 
-OBSERVER_NICENESS = 5  # the run monitor's and the benchmark probe's scheduling niceness
+OBSERVER_NICENESS = 5  # the run monitor's scheduling niceness
 
 
 def yield_to_control_loop(niceness: int = OBSERVER_NICENESS) -> None:
     """Lower the calling thread's CPU priority to ``niceness`` (never raise it), before rclpy starts
-    its threads (they inherit it): an observer of a run (the launcher's monitor, the benchmark's
-    probe) takes every state too, and with the cores busy it then waits for the nodes of the
-    control loop instead of competing with them at each control instant. Linux niceness is per
-    thread; elsewhere, or if refused, nothing changes."""
+    its threads (they inherit it): an observer of a run (the launcher's monitor) takes every state
+    too, and with the cores busy it then waits for the nodes of the control loop instead of
+    competing with them at each control instant. Not for a node whose receipt times are measured
+    (the benchmark's latency probe: niced, it stamps states late). Linux niceness is per thread;
+    elsewhere, or if refused, nothing changes."""
     try:
         thread = threading.get_native_id()
         os.setpriority(os.PRIO_PROCESS, thread, max(niceness, os.getpriority(os.PRIO_PROCESS, thread)))
