@@ -43,7 +43,6 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped
-from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -52,14 +51,14 @@ from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 import swarm_topics as topics
-from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmCommand, SwarmEvent, SwarmPlan, SwarmState, UavState
-from swarm_topics.swarm_states import pack_swarm_state
+from swarm_msgs.msg import ObstacleSet, PlannerSync, SwarmCommand, SwarmEvent, SwarmPlan
 from world_sim import markers
 from world_sim.dynamics import FixedWingParams, make_model
 from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
 from world_sim.messages import dynamic_obstacle_msgs, nanoseconds_of, static_obstacle_msgs, time_msg
 from world_sim.scenario import ScenarioError, load_scenario
 from world_sim.simulation import KIND_UAV, MODE_ARRIVED, MODE_COLLIDED, SafetyEvent, WorldSimulation
+from world_sim.state_output import StateOutput
 from world_sim.world_parameters import MODELS, STEPPING, declare_world_parameters
 
 
@@ -120,10 +119,6 @@ class WorldNode(Node):
         self.future_commands = 0
         self.received_commands = np.zeros((len(self.ids), 3))  # lockstep: applied at the next step
         self.received = np.zeros(len(self.ids), dtype=bool)
-        self.odometry_period = float(self.get_parameter("odometry_period").value)
-        if not (math.isfinite(self.odometry_period) and self.odometry_period >= 0):
-            raise ValueError(f"parameter odometry_period: must be a finite number >= 0, got {self.odometry_period}")
-        self._next_odometry_time = 0.0
         self.end_time = float(self.get_parameter("end_time").value)
         if not (math.isfinite(self.end_time) and self.end_time >= 0):
             raise ValueError(f"parameter end_time: must be a finite number >= 0, got {self.end_time}")
@@ -136,11 +131,7 @@ class WorldNode(Node):
         self.flown_last = np.full((len(self.ids), 3), np.inf)  # the last point of each flown path
 
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, topics.CLOCK_QOS)
-        self.swarm_state_pub = self.create_publisher(SwarmState, topics.SWARM_STATES, topics.CONTROL_QOS)
-        self.state_pubs = [self.create_publisher(UavState, topics.uav_state(i), topics.CONTROL_QOS)
-                           for i in self.ids]
-        self.odom_pubs = [self.create_publisher(Odometry, topics.uav_odom(i), topics.TELEMETRY_QOS)
-                          for i in self.ids]
+        self.states = StateOutput(self, self.ids, float(self.get_parameter("odometry_period").value))
         self.obstacle_pub = self.create_publisher(ObstacleSet, topics.OBSTACLES, topics.CONTROL_QOS)
         self.event_pub = self.create_publisher(SwarmEvent, topics.EVENTS, topics.EVENT_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, topics.MARKERS, topics.EVENT_QOS)
@@ -389,35 +380,10 @@ class WorldNode(Node):
         return True
 
     def _publish_states(self, stamp: Time) -> None:
-        positions, velocities, air = self.sim.positions, self.sim.velocities, self.sim.air_velocities
-        speed = np.linalg.norm(air, axis=1)  # airspeed, heading and path angle: of the air-relative velocity
-        heading = np.arctan2(air[:, 1], air[:, 0])
-        path_angle = np.arctan2(air[:, 2], np.hypot(air[:, 0], air[:, 1]))
-        plan_id = self.plan_in_force(nanoseconds_of(stamp))
-        odometry = self.sim.time >= self._next_odometry_time - 1e-9
-        if odometry:
-            self._next_odometry_time = self.sim.time + self.odometry_period
-        swarm = SwarmState()
-        swarm.header.stamp = stamp
-        swarm.header.frame_id = "world"
-        modes = self.sim.modes
-        pack_swarm_state(swarm, plan_id, self.ids, positions, velocities, heading, path_angle, speed, modes)
-        for index, uav_id in enumerate(self.ids):
-            wanted_state = self.state_pubs[index].get_subscription_count() > 0
-            wanted_odometry = odometry and self.odom_pubs[index].get_subscription_count() > 0
-            if wanted_state or wanted_odometry:
-                state = UavState(uav_id=uav_id, heading=float(heading[index]),
-                                 flight_path_angle=float(path_angle[index]), airspeed=float(speed[index]),
-                                 mode=int(modes[index]), plan_id=plan_id)
-                state.header = swarm.header
-                state.position.x, state.position.y, state.position.z = map(float, positions[index])
-                state.velocity.x, state.velocity.y, state.velocity.z = map(float, velocities[index])
-                if wanted_state:
-                    self.state_pubs[index].publish(state)
-                if wanted_odometry:
-                    self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
+        positions = self.sim.positions
+        self.states.publish(stamp, self.sim.time, self.plan_in_force(nanoseconds_of(stamp)), positions,
+                            self.sim.velocities, self.sim.air_velocities, self.sim.modes)
         self._record_flown(positions)
-        self.swarm_state_pub.publish(swarm)
 
     def _record_flown(self, positions: np.ndarray) -> None:
         """Append to each UAV's flown path (for the markers) once it moved FLOWN_PATH_SPACING from its last point."""

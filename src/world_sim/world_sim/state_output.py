@@ -1,0 +1,64 @@
+"""The world's state publications of one control instant: /swarm/states always, /uavN/state and
+/uavN/odom only while someone subscribes (see world_node's module docstring for why).
+
+The airspeed, heading and flight-path angle of a state are those of the air-relative velocity;
+odometry goes out every ``odometry_period`` simulated seconds (0: with every state).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+import swarm_topics as topics
+from swarm_msgs.msg import SwarmState, UavState
+from swarm_topics.swarm_states import pack_swarm_state
+from world_sim import markers
+
+
+class StateOutput:
+    """The state publishers of the UAVs ``ids`` on ``node``."""
+
+    def __init__(self, node: Node, ids: list[int], odometry_period: float) -> None:
+        if not (math.isfinite(odometry_period) and odometry_period >= 0):
+            raise ValueError(f"parameter odometry_period: must be a finite number >= 0, got {odometry_period}")
+        self.ids = ids
+        self.odometry_period = odometry_period
+        self._next_odometry_time = 0.0
+        self.swarm_pub = node.create_publisher(SwarmState, topics.SWARM_STATES, topics.CONTROL_QOS)
+        self.state_pubs = [node.create_publisher(UavState, topics.uav_state(i), topics.CONTROL_QOS) for i in ids]
+        self.odom_pubs = [node.create_publisher(Odometry, topics.uav_odom(i), topics.TELEMETRY_QOS) for i in ids]
+
+    def publish(self, stamp: Time, time: float, plan_id: int, positions: np.ndarray, velocities: np.ndarray,
+                air_velocities: np.ndarray, modes: np.ndarray) -> None:
+        """The states of simulated time ``time`` (s), stamped ``stamp``, with the plan in force."""
+        air = air_velocities
+        speed = np.linalg.norm(air, axis=1)
+        heading = np.arctan2(air[:, 1], air[:, 0])
+        path_angle = np.arctan2(air[:, 2], np.hypot(air[:, 0], air[:, 1]))
+        odometry = time >= self._next_odometry_time - 1e-9
+        if odometry:
+            self._next_odometry_time = time + self.odometry_period
+        swarm = SwarmState()
+        swarm.header.stamp = stamp
+        swarm.header.frame_id = "world"
+        pack_swarm_state(swarm, plan_id, self.ids, positions, velocities, heading, path_angle, speed, modes)
+        for index, uav_id in enumerate(self.ids):
+            wanted_state = self.state_pubs[index].get_subscription_count() > 0
+            wanted_odometry = odometry and self.odom_pubs[index].get_subscription_count() > 0
+            if wanted_state or wanted_odometry:
+                state = UavState(uav_id=uav_id, heading=float(heading[index]),
+                                 flight_path_angle=float(path_angle[index]), airspeed=float(speed[index]),
+                                 mode=int(modes[index]), plan_id=plan_id)
+                state.header = swarm.header
+                state.position.x, state.position.y, state.position.z = map(float, positions[index])
+                state.velocity.x, state.velocity.y, state.velocity.z = map(float, velocities[index])
+                if wanted_state:
+                    self.state_pubs[index].publish(state)
+                if wanted_odometry:
+                    self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
+        self.swarm_pub.publish(swarm)
