@@ -13,6 +13,9 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSCompatibility, qos_check_compatible
+from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 import swarm_topics as topics
 from swarm_msgs.msg import SwarmState, UavState
@@ -32,6 +35,20 @@ class StateOutput:
         self.swarm_pub = node.create_publisher(SwarmState, topics.SWARM_STATES, topics.CONTROL_QOS)
         self.state_pubs = [node.create_publisher(UavState, topics.uav_state(i), topics.CONTROL_QOS) for i in ids]
         self.odom_pubs = [node.create_publisher(Odometry, topics.uav_odom(i), topics.TELEMETRY_QOS) for i in ids]
+
+    def reach(self, node: Node, names: set[str]) -> bool:
+        """Whether states published now reach the nodes ``names``: each subscribes to /swarm/states
+        or to every /uavN/state, and the publishers there are matched with every QoS-compatible
+        subscription the graph shows (discovery has completed, not only been announced)."""
+        swarm = node.get_subscriptions_info_by_topic(topics.SWARM_STATES)
+        per_uav = names - {info.node_name for info in swarm}
+        if names - per_uav and not _matched(self.swarm_pub, swarm):
+            return False
+        for uav_id, publisher in zip(self.ids, self.state_pubs, strict=True) if per_uav else ():
+            subscriptions = node.get_subscriptions_info_by_topic(topics.uav_state(uav_id))
+            if per_uav - {info.node_name for info in subscriptions} or not _matched(publisher, subscriptions):
+                return False
+        return True
 
     def publish(self, stamp: Time, time: float, plan_id: int, positions: np.ndarray, velocities: np.ndarray,
                 air_velocities: np.ndarray, modes: np.ndarray) -> None:
@@ -62,3 +79,10 @@ class StateOutput:
                 if wanted_odometry:
                     self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
         self.swarm_pub.publish(swarm)
+
+
+def _matched(publisher: Publisher, subscriptions: list[TopicEndpointInfo]) -> bool:
+    """The publisher (CONTROL_QOS) is matched with every subscription that can take its messages."""
+    compatible = sum(qos_check_compatible(topics.CONTROL_QOS, info.qos_profile)[0] != QoSCompatibility.ERROR
+                     for info in subscriptions)
+    return publisher.get_subscription_count() >= compatible

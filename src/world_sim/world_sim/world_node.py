@@ -10,10 +10,11 @@ swarm_msgs/UavState of each UAV on /uavN/state (single agents, recorders, foreig
 control loop's CPU (measured), and a message nobody takes costs it all the same.
 
 The simulated clock stays at 0 until the plan is on /swarm/plan and every UAV's agent has sent
-a command (``wait_for_agents``), so runs start the same way however long start-up takes; until
-then the states of t = 0 are republished every ``heartbeat_period`` (a heartbeat for late joiners;
-slower than the control rate, so that a 100-UAV start-up leaves the CPU to the planner), and
-every ``planning_heartbeat_period`` while no plan is out yet (no agent can command then).
+a command (``wait_for_agents``) and the states reach the nodes of ``start_after_subscribers``
+(monitor, recorder; they then get t = 0 once more), so runs start the same way however long
+start-up takes; until then the states of t = 0 are republished every ``heartbeat_period`` (a
+heartbeat for late joiners; slower than the control rate, so that a 100-UAV start-up leaves the
+CPU to the planner), and every ``planning_heartbeat_period`` while no plan is out (nobody commands).
 
 Two stepping modes (``stepping``):
 
@@ -272,17 +273,15 @@ class WorldNode(Node):
         return self.sim.all_done or (self.end_time > 0 and self.sim.time >= self.end_time - 1e-9)
 
     def _subscribers_ready(self) -> bool:
-        """Every awaited node (start_after_subscribers) subscribes to /swarm/states or to every UAV state topic."""
+        """Every awaited node (start_after_subscribers) takes the states (StateOutput.reach); the
+        first time, the states of t = 0 go out once more, for them: they may have missed all before."""
         if not self.awaited_subscribers:
             return True
-        per_uav = self.awaited_subscribers - self._subscriber_names(topics.SWARM_STATES)
-        if any(per_uav - self._subscriber_names(topics.uav_state(uav_id)) for uav_id in self.ids):
+        if not self.states.reach(self, self.awaited_subscribers):
             return False
         self.awaited_subscribers = set()
+        self._publish_start_up_states()
         return True
-
-    def _subscriber_names(self, topic: str) -> set[str]:
-        return {info.node_name for info in self.get_subscriptions_info_by_topic(topic)}
 
     @property
     def started(self) -> bool:
@@ -351,10 +350,7 @@ class WorldNode(Node):
                 self._lockstep_step()  # timeouts of silent agents / planner
             else:  # start-up heartbeat: the states of t = 0 until every node is ready
                 if self._heartbeat_due():
-                    stamp = time_msg(self.sim.time)
-                    self._next_obstacle_time = self.sim.time
-                    self.gate.begin(nanoseconds_of(stamp), time.monotonic(),
-                                    self._publish_clock_states_obstacles(stamp))
+                    self._publish_start_up_states()
                 self._lockstep_step()
             return
         if self.started and not self._running:
@@ -368,6 +364,14 @@ class WorldNode(Node):
                     self._publish_event(event)
         if self.started or self._heartbeat_due():
             self._publish_clock_states_obstacles(time_msg(self.sim.time))
+
+    def _publish_start_up_states(self) -> None:
+        """The clock, states and obstacles of t = 0 (again) while the world waits to start."""
+        stamp = time_msg(self.sim.time)
+        self._next_obstacle_time = self.sim.time
+        observation = self._publish_clock_states_obstacles(stamp)
+        if self.lockstep:
+            self.gate.begin(nanoseconds_of(stamp), time.monotonic(), observation)
 
     def _heartbeat_due(self) -> bool:
         """Whether a start-up heartbeat is due (every ``heartbeat_period`` wall s; before the first plan,

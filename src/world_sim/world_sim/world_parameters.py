@@ -41,7 +41,7 @@ PARAMETERS = (  # (name, default, description, read-only)
     ("checkpoint_period", 2.0, "Wall seconds between checkpoints (> 0)", True),
     ("end_time", 0.0, "Simulated seconds after which the world stops advancing (> 0; 0: when every UAV is done)", True),
     ("start_after_subscribers", [""],
-     "Hold the clock at 0 until these nodes (e.g. recorder) subscribe to every UAV state topic", True),
+     "Hold the clock at 0 until the states reach these nodes (e.g. recorder) on /swarm/states or /uavN/state", True),
     ("odometry_period", 0.5,
      "Simulated seconds between nav_msgs/Odometry publications (>= 0; 0: with every state)", True),
     ("marker_period", 1.0, "Wall seconds between RViz marker updates (> 0)", False),
