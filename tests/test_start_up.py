@@ -18,10 +18,6 @@ SCENARIO = REPO / "config" / "scenario1.yaml"
 N_UAVS = 9
 
 
-def stamp_of(msg) -> float:
-    return round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 6)
-
-
 def test_an_awaited_late_subscriber_gets_the_states_of_t0(tmp_path):
     import rclpy
     from geometry_msgs.msg import Vector3
@@ -29,6 +25,10 @@ def test_an_awaited_late_subscriber_gets_the_states_of_t0(tmp_path):
 
     import swarm_topics as topics
     from swarm_msgs.msg import SwarmCommand, SwarmPlan, SwarmState
+    from world_sim.messages import seconds_of
+
+    def stamp_of(msg) -> float:
+        return round(seconds_of(msg.header.stamp), 6)
 
     log = open(tmp_path / "world.log", "w")
     world = subprocess.Popen(
