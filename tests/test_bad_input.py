@@ -228,11 +228,11 @@ def test_the_world_drops_malformed_swarm_commands_and_takes_the_rest():
         node = WorldNode()
         node.gate.current_ns = 0
         node._on_swarm_command(SwarmCommand(uav_ids=[1, 2], accelerations=[Vector3(x=1.0)]))  # lengths differ
-        assert node.malformed_batches == 1 and not node.received.any()
+        assert node.intake.malformed_batches == 1 and not node.intake.received.any()
         node._on_swarm_command(SwarmCommand(uav_ids=[3, 42, 5], accelerations=[
             Vector3(z=2.0), Vector3(z=1.0), Vector3(x=float("nan"))]))  # 42 unknown, UAV 5's command not finite
-        assert node.unknown_commands == 1
-        assert node.received.nonzero()[0].tolist() == [3] and node.received_commands[3].tolist() == [0.0, 0.0, 2.0]
+        assert node.intake.unknown_commands == 1
+        assert node.intake.received.nonzero()[0].tolist() == [3] and node.intake.commands[3].tolist() == [0.0, 0.0, 2.0]
         assert node.gate.command_ns[3] == 0 and node.gate.command_ns[5] == -1
         node.destroy_node()
     finally:
@@ -264,8 +264,8 @@ def test_planner_rejects_bad_optimizer_options_at_runtime():
 
 @pytest.mark.parametrize(("body", "code"), [("pass", 0), ("raise SystemExit(2)", 2), ("raise RuntimeError('x')", 1)])
 def test_a_hanging_teardown_ends_with_the_pending_exit_code(body, code):
-    script = ("import time\nimport swarm_topics\ntry:\n    " + body +
-              "\nfinally:\n    swarm_topics.bound_teardown(0.3)\n    time.sleep(30)\n")
+    script = ("import time\nfrom swarm_node import lifecycle\ntry:\n    " + body +
+              "\nfinally:\n    lifecycle.bound_teardown(0.3)\n    time.sleep(30)\n")
     started = time.monotonic()
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=20)
     assert result.returncode == code and "teardown unfinished after 0.3 s" in result.stderr

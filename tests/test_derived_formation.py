@@ -48,8 +48,8 @@ def test_run_refuses_a_delay_above_the_margin_of_the_derived_formation(tmp_path)
     base["consensus"] = dict(BASE["consensus"], tau=50.0)  # far above any margin of these gains
     formation = tmp_path / "formation.yaml"
     formation.write_text(yaml.safe_dump(base))
-    code = (f"import sys; from pathlib import Path; from swarm_bringup import launcher; "
-            f"launcher.DEFAULT_FORMATION = Path({str(formation)!r}); "
+    code = (f"import sys; from pathlib import Path; from swarm_bringup import launcher, run_description; "
+            f"run_description.DEFAULT_FORMATION = Path({str(formation)!r}); "
             f"sys.exit(launcher.main(['run', 'tests/data/swarm30.yaml', '--out', {str(tmp_path / 'run')!r}]))")
     result = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
     assert result.returncode == 2, result.stdout + result.stderr

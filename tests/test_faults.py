@@ -15,18 +15,16 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 from conftest import REPO
+from run_processes import command, describe, specs
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 SCENARIO = REPO / "config" / "scenario1.yaml"
-PARAMS = REPO / "config" / "swarm_params.yaml"
-FORMATION = REPO / "config" / "formation.yaml"
 HOLDING, ARRIVED = 2, 3
 
 
@@ -36,23 +34,20 @@ class Swarm:
     def __init__(self, tmp_path, checkpoint) -> None:
         self.tmp_path, self.checkpoint = tmp_path, checkpoint
         self.processes: dict[str, subprocess.Popen] = {}
+        self.commands = self._commands()
 
-    def commands(self) -> dict[str, list[str]]:
-        base = ["--ros-args", "--params-file", str(PARAMS)]
-        world = [*base, "-p", f"scenario:={SCENARIO}", "-p", "real_time_factor:=15.0", "-p", "control_period:=0.4",
-                 "-p", "dynamics_model:=double_integrator", "-p", f"checkpoint:={self.checkpoint}",
-                 "-p", "checkpoint_period:=0.5"]
-        planner = [*base, "-p", f"scenario:={SCENARIO}", "-p", "algorithm:=straight"]
-        result = {"world_sim": [sys.executable, "-m", "world_sim.world_node", *world],
-                  "planner": [sys.executable, "-m", "swarm_planner.planner_node", *planner]}
-        for uav in range(9):
-            result[f"agent{uav}"] = [sys.executable, "-m", "uav_agent.agent_node", *base, "-r", f"__ns:=/uav{uav}",
-                                     "-p", f"uav_id:={uav}", "-p", f"formation_config:={FORMATION}"]
-        return result
+    def _commands(self) -> dict[str, list[str]]:
+        """The run's processes (world, planner, 9 agents; no monitor: the world waits for nobody)."""
+        description = describe(SCENARIO, self.tmp_path / "run", "--rtf", "15", "--control-period", "0.4",
+                               "--model", "double_integrator", "--algorithm", "straight",
+                               "--set", f"world_sim:checkpoint:={self.checkpoint}",
+                               "--set", "world_sim:checkpoint_period:=0.5",
+                               "--set", 'world_sim:start_after_subscribers:=[""]')
+        return {name: command(spec) for name, spec in specs(description, monitor=False).items()}
 
     def start(self, name: str) -> None:
         log = open(self.tmp_path / f"{name}.log", "a")
-        self.processes[name] = subprocess.Popen(self.commands()[name], cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
+        self.processes[name] = subprocess.Popen(self.commands[name], cwd=REPO, stdout=log, stderr=subprocess.STDOUT)
         log.close()
 
     def kill(self, name: str, sig: int = signal.SIGKILL) -> None:

@@ -17,12 +17,11 @@ import time
 import pytest
 from conftest import HELPERS, REPO
 from process_tools import JsonLines, die_with_parent, stop_process_groups
+from run_processes import command, describe, specs
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 
-PARAMS = REPO / "config" / "swarm_params.yaml"
 SCENARIO = REPO / "config" / "scenario1.yaml"
-FORMATION = REPO / "config" / "formation.yaml"
 SETPOINT_HORIZON = 0.5
 
 
@@ -42,16 +41,13 @@ def test_planner_and_agents_fly_scenario1_in_a_foreign_simulator(tmp_path) -> No
         return subprocess.Popen(command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
                                 preexec_fn=die_with_parent)
 
-    python = [sys.executable, "-m"]
-    processes = [
-        start("planner", [*python, "swarm_planner.planner_node", "--ros-args", "--params-file", str(PARAMS),
-                          "-p", f"scenario:={SCENARIO}", "-p", "stepping:=free", "-p", "n_particles:=20",
-                          "-p", "max_iterations:=30"]),
-        start("agents", [*python, "uav_agent.agent_node", "--group", "0,1,2,3,4,5,6,7,8", "--ros-args",
-                         "--params-file", str(PARAMS), "-p", f"formation_config:={FORMATION}",
-                         "-p", "state_input:=odometry", "-p", "velocity_setpoint:=true",
-                         "-p", f"setpoint_horizon:={SETPOINT_HORIZON}"]),
-    ]
+    description = describe(SCENARIO, tmp_path / "run", "--stepping", "free", "--agents-per-process", "9",
+                           "--agent-topics", "uav", "--set", "planner:n_particles:=20",
+                           "--set", "planner:max_iterations:=30", "--set", "agent:state_input:=odometry",
+                           "--set", "agent:velocity_setpoint:=true",
+                           "--set", f"agent:setpoint_horizon:={SETPOINT_HORIZON}")
+    run = specs(description, monitor=False)  # the planner and the agents of the run; the simulator is foreign
+    processes = [start("planner", command(run["planner"])), start("agents", command(run["agents0-8"]))]
     sim = subprocess.Popen([sys.executable, str(HELPERS / "foreign_sim.py"), str(SCENARIO),
                             "--setpoint-horizon", str(SETPOINT_HORIZON)], cwd=REPO, stdout=subprocess.PIPE,
                            stderr=(tmp_path / "sim.log").open("w"), text=True, start_new_session=True,

@@ -260,8 +260,8 @@ def bridges():
 def test_pure_helpers():
     from rosbags.typesys import Stores, get_typestore
 
+    from swarm_bringup.bringup_parameters import TOPIC_PATTERN
     from swarm_bringup.foxglove_bridge import forwardable_topics, ros2msg_schema, viewer_urls
-    from swarm_bringup.recorder_node import TOPIC_PATTERN
 
     graph = [("/uav3/state", ["swarm_msgs/msg/UavState"]), ("/rosout", ["rcl_interfaces/msg/Log"]),
              ("/world/markers", ["visualization_msgs/msg/MarkerArray"]), ("/clock", ["rosgraph_msgs/msg/Clock"]),

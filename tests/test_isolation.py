@@ -186,10 +186,10 @@ def test_launcher_runs_the_swarm_on_the_callers_domain(sandbox, tmp_path):
 
 
 def test_an_observer_thread_yields_the_cpu_and_never_raises_its_priority():
-    """swarm_topics.yield_to_control_loop: the calling thread only (Linux niceness is per thread)."""
+    """swarm_node.lifecycle.yield_to_control_loop: the calling thread only (Linux niceness is per thread)."""
     import threading
 
-    import swarm_topics as topics
+    from swarm_node import lifecycle
 
     if not sys.platform.startswith("linux"):
         pytest.skip("per-thread niceness is Linux's")
@@ -198,7 +198,7 @@ def test_an_observer_thread_yields_the_cpu_and_never_raises_its_priority():
     def observer(name: str, start: int) -> None:
         me = threading.get_native_id()
         os.setpriority(os.PRIO_PROCESS, me, start)
-        topics.yield_to_control_loop(5)
+        lifecycle.yield_to_control_loop(5)
         seen[name] = os.getpriority(os.PRIO_PROCESS, me)
 
     main_before = os.getpriority(os.PRIO_PROCESS, threading.get_native_id())  # (a thread starts with it)

@@ -24,13 +24,14 @@ SRC = REPO / "src"
 CORE = ("swarm_planner", "uav_agent", "world_sim")
 # which workspace packages each package may import (the direction of the layers)
 ALLOWED = {
-    "world_sim": {"world_sim", "swarm_msgs", "swarm_topics"},
-    "uav_agent": {"uav_agent", "world_sim", "swarm_msgs", "swarm_topics"},
-    "swarm_planner": {"swarm_planner", "world_sim", "swarm_msgs", "swarm_topics"},
-    "swarm_bringup": {"swarm_bringup", *CORE, "swarm_msgs", "swarm_topics"},
-    "swarm_analysis": {"swarm_analysis", "swarm_bringup", *CORE, "swarm_msgs", "swarm_topics"},
+    "world_sim": {"world_sim", "swarm_msgs", "swarm_topics", "swarm_node"},
+    "uav_agent": {"uav_agent", "world_sim", "swarm_msgs", "swarm_topics", "swarm_node"},
+    "swarm_planner": {"swarm_planner", "world_sim", "swarm_msgs", "swarm_topics", "swarm_node"},
+    "swarm_bringup": {"swarm_bringup", *CORE, "swarm_msgs", "swarm_topics", "swarm_node"},
+    "swarm_analysis": {"swarm_analysis", "swarm_bringup", *CORE, "swarm_msgs", "swarm_topics", "swarm_node"},
 }
-WORKSPACE = {"swarm_msgs", "swarm_topics", "swarm_planner", "uav_agent", "world_sim", "swarm_bringup", "swarm_analysis"}
+WORKSPACE = {"swarm_msgs", "swarm_topics", "swarm_node", "swarm_planner", "uav_agent", "world_sim", "swarm_bringup",
+             "swarm_analysis"}
 PYTHON_PACKAGES = tuple(ALLOWED)
 
 
@@ -71,8 +72,8 @@ def test_imports_run_one_way(package: str) -> None:
 @pytest.mark.parametrize("package", PYTHON_PACKAGES)
 def test_package_xml_declares_every_imported_workspace_package(package: str) -> None:
     imported = set().union(*(imported_workspace_packages(m) for m in modules_of(package))) - {package}
-    # swarm_topics ships in swarm_msgs
-    imported = {"swarm_msgs" if name == "swarm_topics" else name for name in imported}
+    # swarm_topics and swarm_node ship in swarm_msgs
+    imported = {"swarm_msgs" if name in ("swarm_topics", "swarm_node") else name for name in imported}
     assert imported <= exec_depends(package), f"{package}/package.xml lacks {sorted(imported - exec_depends(package))}"
 
 

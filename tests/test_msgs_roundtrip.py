@@ -55,3 +55,12 @@ def test_every_message_type_round_trips_between_processes():
     assert list(received["swarm_command"].uav_ids) == [7, 8] and received["swarm_command"].accelerations[1].z == -9.5
     assert [s.uav_id for s in received["statuses"].statuses] == [5, 6] and received["statuses"].statuses[1].mode == 3
     assert received["sync"].pending_plan_id == 5 and received["sync"].effective_time.nanosec == 250
+
+
+@pytest.mark.ros
+def test_the_pure_mode_constants_are_the_message_constants():
+    from swarm_msgs.msg import UavState
+    from world_sim.uav_modes import UavMode
+
+    assert {mode.name: int(mode) for mode in UavMode} == {
+        name.removeprefix("MODE_"): getattr(UavState, name) for name in dir(UavState) if name.startswith("MODE_")}

@@ -56,11 +56,11 @@ from pathlib import Path
 import pytest
 from conftest import HELPERS, REPO
 from process_tools import JsonLines, die_with_parent, stop_process_groups
+from run_processes import command, describe, specs
 
 pytestmark = [pytest.mark.slow, pytest.mark.ros]
 
 UAVS = list(range(9))
-AGENT_GROUPS = ["0,1,2", "3,4,5", "6,7,8"]
 MODE_FLYING, MODE_HOLDING, MODE_ARRIVED, MODE_COLLIDED = 1, 2, 3, 4
 REAL_TIME_FACTOR = 30.0
 PARTITION_AT_SIM_TIME = 60.0  # s simulated: the swarm is flying, far from its goals
@@ -68,9 +68,7 @@ PARTITION_MIN = 4.0  # wall s the link stays down at least (state_timeout is 2 s
 PARTITION_MAX = 15.0  # wall s the link stays down at most while waiting for every agent to hold
 STARTUP_TIMEOUT = 60.0  # wall s until the swarm flies
 MISSION_TIMEOUT = 60.0  # wall s after the link returned until every UAV arrived
-PARAMS = REPO / "config" / "swarm_params.yaml"
 SCENARIO = REPO / "config" / "scenario1.yaml"
-FORMATION = REPO / "config" / "formation.yaml"
 
 
 def _ip(*args: str) -> None:
@@ -208,18 +206,13 @@ def test_agents_hold_during_a_partition_and_the_mission_completes_after_it(netns
     listener = [python, str(HELPERS / "swarm_listener.py"), "--states", "0-8", "--period", "0.25"]
     ground = JsonLines(netns.start("monitor_A", netns.a, listener, json_out=True))
     air = JsonLines(netns.start("listener_B", netns.b, [*listener, "--status", "0-8"], json_out=True))
-    netns.start("world_sim", netns.a, [
-        python, "-m", "world_sim.world_node", "--ros-args", "--params-file", str(PARAMS),
-        "-p", f"scenario:={SCENARIO}", "-p", f"real_time_factor:={REAL_TIME_FACTOR}",
-        "-p", "dynamics_model:=double_integrator", "-p", "control_period:=0.4"])  # lockstep, CI-fast period
-    netns.start("planner", netns.a, [
-        python, "-m", "swarm_planner.planner_node", "--ros-args", "--params-file", str(PARAMS),
-        "-p", f"scenario:={SCENARIO}", "-p", "algorithm:=straight"])
-    for group in AGENT_GROUPS:
-        netns.start(f"agents{group.replace(',', '')}", netns.b, [
-            python, "-m", "uav_agent.agent_node", "--group", group, "--ros-args", "--params-file", str(PARAMS),
-            "-p", f"formation_config:={FORMATION}", "-p", "state_input:=swarm_states",
-            "-p", "command_output:=swarm_commands"])  # as `swarm run` starts grouped agents
+    description = describe(SCENARIO, netns.log_dir / "run", "--rtf", f"{REAL_TIME_FACTOR:g}", "--model",
+                           "double_integrator", "--control-period", "0.4", "--algorithm", "straight",
+                           "--agents-per-process", "3", "--multi-host",  # lockstep, CI-fast period
+                           "--set", 'world_sim:start_after_subscribers:=[""]')  # (the listener is the monitor)
+    for name, spec in specs(description, monitor=False).items():
+        assert spec.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == netns.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+        netns.start(name, netns.b if spec.stop_group == "agent" else netns.a, command(spec))
 
     # 1. The swarm flies: the world (A) is past PARTITION_AT_SIM_TIME, B hears states and every
     #    agent's (non-holding) status, nobody arrived yet.

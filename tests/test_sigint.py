@@ -26,30 +26,19 @@ from pathlib import Path
 import pytest
 from conftest import REPO
 from process_tools import die_with_parent, stop_process_groups
+from run_processes import command, describe, specs
 from test_bag_integrity import decode_all
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-PARAMS = REPO / "config" / "swarm_params.yaml"
 SCENARIO = REPO / "config" / "scenario1.yaml"
-FORMATION = REPO / "config" / "formation.yaml"
 
 
-def _node_commands(bag: Path) -> dict[str, list[str]]:
-    """The processes of swarm.launch.py (one per node), with its parameters."""
-    python = [sys.executable, "-m"]
-    common = ["--ros-args", "--params-file", str(PARAMS)]
-    commands = {
-        "recorder": [*python, "swarm_bringup.recorder_node", *common, "-p", f"output:={bag}"],
-        "world_sim": [*python, "world_sim.world_node", *common, "-p", f"scenario:={SCENARIO}",
-                      "-p", "start_after_subscribers:=[recorder]", "-p", "control_period:=0.4"],
-        "planner": [*python, "swarm_planner.planner_node", *common, "-p", f"scenario:={SCENARIO}",
-                    "-p", "n_particles:=20", "-p", "max_iterations:=20"],
-    }
-    for uav_id in range(9):
-        commands[f"agent{uav_id}"] = [*python, "uav_agent.agent_node", *common, "-r", f"__ns:=/uav{uav_id}",
-                                      "-p", f"uav_id:={uav_id}", "-p", f"formation_config:={FORMATION}"]
-    return commands
+def _node_commands(tmp_path: Path) -> dict[str, list[str]]:
+    """The processes of swarm.launch.py (one per node, the run monitor included), from the run description."""
+    description = describe(SCENARIO, tmp_path / "run", "--record", str(tmp_path), "--control-period", "0.4",
+                           "--set", "planner:n_particles:=20", "--set", "planner:max_iterations:=20")
+    return {name: command(spec) for name, spec in specs(description).items()}
 
 
 def _dds_started(pid: int) -> bool:
@@ -65,9 +54,9 @@ def test_all_nodes_exit_0_quietly_when_every_process_gets_sigint_at_once(tmp_pat
     bag = tmp_path / "bag"
     processes: dict[str, subprocess.Popen] = {}
     group = 0
-    for name, command in _node_commands(bag).items():
+    for name, argv in _node_commands(tmp_path).items():
         log = (tmp_path / f"{name}.log").open("w")
-        processes[name] = subprocess.Popen(command, cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
+        processes[name] = subprocess.Popen(argv, cwd=REPO, stdout=log, stderr=subprocess.STDOUT,
                                            process_group=group, preexec_fn=die_with_parent)
         group = group or processes[name].pid
     chance = random.Random(seed)

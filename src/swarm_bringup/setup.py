@@ -25,6 +25,7 @@ setup(
         "console_scripts": [
             "foxglove_bridge = swarm_bringup.foxglove_bridge:main",
             "recorder_node = swarm_bringup.recorder_node:main",
+            "run_monitor = swarm_bringup.run_monitor:main",
             "swarm_play = swarm_bringup.bag_player:main",
             "swarm_run = swarm_bringup.launcher:main",
         ],

@@ -26,8 +26,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs
 )
 
-# One place for topic names and QoS profiles, importable by every node package.
+# Topic names and QoS (swarm_topics) and the node conventions: parameters, process lifecycle (swarm_node).
 ament_python_install_package(swarm_topics)
+ament_python_install_package(swarm_node)
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

@@ -14,6 +14,7 @@ from pathlib import Path
 from swarm_analysis.report import make_report
 from swarm_bringup import CONFIG_DIR, launcher
 from swarm_bringup.cli_args import speed_factor, tcp_port
+from swarm_bringup.run_options import FOXGLOVE_PORT
 from world_sim.scenario import ScenarioError
 
 
@@ -23,8 +24,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--out", type=Path, default=Path("results/demo"), help="output folder (default results/demo)")
     parser.add_argument("--rtf", type=speed_factor, default=None, metavar="N|max",
                         help="speed cap of the lockstep run (default max: as fast as the nodes allow)")
-    parser.add_argument("--foxglove", nargs="?", const=launcher.FOXGLOVE_PORT, type=tcp_port, default=None,
-                        metavar="PORT", help=f"serve a Foxglove live view (default port {launcher.FOXGLOVE_PORT})")
+    parser.add_argument("--foxglove", nargs="?", const=FOXGLOVE_PORT, type=tcp_port, default=None,
+                        metavar="PORT", help=f"serve a Foxglove live view (default port {FOXGLOVE_PORT})")
     return parser
 
 

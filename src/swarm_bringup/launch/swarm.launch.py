@@ -1,64 +1,68 @@
-"""Whole swarm for a native ROS 2 Jazzy install:
+"""The whole swarm under ``ros2 launch``, from the same run description as ``./scripts/swarm run``:
 
-    ros2 launch swarm_bringup swarm.launch.py scenario:=/path/to/scenario2.yaml [rtf:=max|N]
-        [stepping:=lockstep|free] [control_period:=0.1] [algorithm:=fovppso] [model:=fixed_wing]
-        [record:=/path/to/bag]
+    ros2 launch swarm_bringup swarm.launch.py scenario:=/path/to/scenario.yaml [rtf:=max|N] [record:=DIR] ...
+    ros2 launch swarm_bringup swarm.launch.py --show-args      # every option of `run`
 
-Same node names, namespaces and parameter file as ``./scripts/swarm run``: world_sim, planner,
-/uavN/agent for every UAV id of the scenario, and optionally the recorder (or ``ros2 bag record``).
+The processes (world_sim, planner, the agents — per UAV or grouped with ``agents_per_process:=K`` —,
+the run monitor, the optional recorder and Foxglove bridge), their parameters, namespaces and
+environment come from ``swarm_bringup.run_setup.plan_run``, exactly as the launcher spawns them.
+The run monitor writes ``OUT/summary.json`` (``out:=``, default ``results/run-<scenario>``) and the
+launch shuts down when it exits, i.e. when the run is over. Another stack can include this file
+with ``IncludeLaunchDescription`` and the same arguments.
 """
 
+from __future__ import annotations
+
+import os
 from pathlib import Path
 
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction, RegisterEventHandler, Shutdown
+from launch.event_handlers import OnProcessExit
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 
+from swarm_bringup import CONFIG_DIR
+from swarm_bringup.run_description import ProcessSpec
+from swarm_bringup.run_options import OPTIONS, from_launch_arguments, launch_default
+from swarm_bringup.run_setup import plan_run
 from world_sim.scenario import load_scenario
 
 
-def _nodes(context, *args, **kwargs):
-    share = Path(get_package_share_directory("swarm_bringup"))
-    params = LaunchConfiguration("params").perform(context) or str(share / "config" / "swarm_params.yaml")
-    formation = LaunchConfiguration("formation").perform(context) or str(share / "config" / "formation.yaml")
-    scenario = LaunchConfiguration("scenario").perform(context) or str(share / "config" / "scenario2.yaml")
-    uav_ids = [int(i) for i in load_scenario(scenario).uav_ids]
-    record = LaunchConfiguration("record").perform(context)
-    stepping = LaunchConfiguration("stepping").perform(context)
-    rtf = LaunchConfiguration("rtf").perform(context)
-    nodes = [
-        Node(package="world_sim", executable="world_node", name="world_sim", output="screen",
-             parameters=[params, {"scenario": scenario, "stepping": stepping,
-                                  "control_period": float(LaunchConfiguration("control_period").perform(context)),
-                                  "real_time_factor": 0.0 if rtf == "max" else float(rtf),
-                                  "dynamics_model": LaunchConfiguration("model").perform(context)}]),
-        Node(package="swarm_planner", executable="planner_node", name="planner", output="screen",
-             parameters=[params, {"scenario": scenario, "stepping": stepping,
-                                  "algorithm": LaunchConfiguration("algorithm").perform(context)}]),
+def _node(spec: ProcessSpec) -> Node:
+    """A launch_ros Node of one process of the run description (strings kept strings: no YAML guessing)."""
+    values = {name: ParameterValue(value, value_type=str) if isinstance(value, str) else value
+              for name, value in spec.parameters.items()}
+    parameters = [str(spec.params_file), values] if spec.params_file is not None else [values]
+    return Node(package=spec.package, executable=spec.executable, name=spec.node_name, namespace=spec.namespace,
+                parameters=parameters, arguments=list(spec.arguments), additional_env=dict(spec.env),
+                output="screen")
+
+
+def _run(context, *args, **kwargs) -> list:
+    values = {option.name: LaunchConfiguration(option.name).perform(context) for option in OPTIONS}
+    scenario_path = LaunchConfiguration("scenario").perform(context) or str(CONFIG_DIR / "scenario2.yaml")
+    options = from_launch_arguments(scenario_path, values)
+    description = plan_run(load_scenario(options.scenario), options)
+    monitor = _node(description.monitor)
+    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+    speed = "max" if description.real_time_factor == 0 else f"{description.real_time_factor:g}"
+    return [
+        LogInfo(msg=f"swarm: scenario {description.scenario.name} ({description.scenario.n_uavs} UAVs) on "
+                    f"ROS_DOMAIN_ID={domain}, {description.stepping} stepping, real-time factor {speed}; "
+                    f"summary: {Path(description.monitor.parameters['summary'])}"),
+        *(_node(spec) for spec in description.processes),
+        monitor,
+        RegisterEventHandler(OnProcessExit(target_action=monitor,
+                                           on_exit=[Shutdown(reason="the run is over (run monitor exited)")])),
     ]
-    nodes += [Node(package="uav_agent", executable="agent_node", name="agent", namespace=f"uav{uav_id}",
-                   output="screen",
-                   parameters=[params, {"uav_id": uav_id, "formation_config": formation}])
-              for uav_id in uav_ids]
-    if record:
-        nodes.append(Node(package="swarm_bringup", executable="recorder_node", name="recorder", output="screen",
-                          parameters=[params, {"output": record}]))
-    return nodes
 
 
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument("scenario", default_value="", description="scenario YAML (default: scenario2)"),
-        DeclareLaunchArgument("params", default_value="", description="ROS parameter file of all nodes"),
-        DeclareLaunchArgument("formation", default_value="", description="formation/consensus configuration"),
-        DeclareLaunchArgument("stepping", default_value="lockstep", description="lockstep | free"),
-        DeclareLaunchArgument("control_period", default_value="0.1", description="lockstep control period, sim s"),
-        DeclareLaunchArgument("rtf", default_value="max",
-                              description="lockstep: speed cap N or max; free: the real-time factor (a number)"),
-        DeclareLaunchArgument("algorithm", default_value="fovppso", description="fovppso | vppso | pso | straight"),
-        DeclareLaunchArgument("model", default_value="fixed_wing", description="fixed_wing | double_integrator"),
-        DeclareLaunchArgument("record", default_value="", description="bag folder to record to (empty: none)"),
-        OpaqueFunction(function=_nodes),
+        *(DeclareLaunchArgument(option.name, default_value=launch_default(option), description=option.help)
+          for option in OPTIONS),
+        OpaqueFunction(function=_run),
     ])

@@ -24,7 +24,6 @@ from dataclasses import dataclass
 import foxglove
 import rclpy
 from foxglove.websocket import Capability, ChannelView, Client, ServerListener
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
@@ -33,14 +32,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosbags.typesys.store import Typestore
 
-import swarm_topics as topics
+from swarm_bringup.bringup_parameters import FOXGLOVE_PARAMETERS
 from swarm_bringup.recorder_node import (
-    TOPIC_PATTERN,
     forwardable_topics,
     matching_qos,
     message_class,
     swarm_typestore,
 )
+from swarm_node import lifecycle
+from swarm_node.ros_parameters import declare
 
 SERVER_NAME = "swarm"
 TIME_PERIOD = 0.05  # wall s between time broadcasts (and latched-message replays)
@@ -93,26 +93,12 @@ class FoxgloveBridge(Node):
 
     def __init__(self) -> None:
         super().__init__("foxglove_bridge")
-        self.declare_parameter("port", 8765, ParameterDescriptor(
-            description="TCP port of the Foxglove WebSocket server (0: any free port)", read_only=True))
-        self.declare_parameter("address", "127.0.0.1", ParameterDescriptor(
-            description="Address to listen on (127.0.0.1: this machine only; 0.0.0.0: every interface)",
-            read_only=True))
-        self.declare_parameter("topic_pattern", TOPIC_PATTERN, ParameterDescriptor(
-            description="Regular expression of the topic names to forward", read_only=True))
-        self.declare_parameter("discovery_period", 0.5, ParameterDescriptor(
-            description="Wall seconds between topic discoveries (> 0)", read_only=True))
+        settings = declare(self, FOXGLOVE_PARAMETERS)
         if "use_sim_time" not in getattr(self, "_parameter_overrides", {}):  # rclpy keeps -p/params-file here
             self.set_parameters([Parameter("use_sim_time", value=True)])  # default: the simulator's /clock
-        port = self.get_parameter("port").value
-        address = self.get_parameter("address").value
-        period = float(self.get_parameter("discovery_period").value)
-        if not 0 <= port <= 65535:
-            raise ValueError(f"parameter port: must be in [0, 65535], got {port}")
-        if not period > 0:
-            raise ValueError(f"parameter discovery_period: must be > 0, got {period}")
+        port, address, period = settings["port"], settings["address"], float(settings["discovery_period"])
         try:
-            self.pattern = re.compile(self.get_parameter("topic_pattern").value)
+            self.pattern = re.compile(settings["topic_pattern"])
         except re.error as error:
             raise ValueError(f"parameter topic_pattern: {error}") from None
         self.typestore = swarm_typestore()
@@ -196,20 +182,20 @@ class FoxgloveBridge(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    with topics.node_process() as stopping:  # SIGINT/SIGTERM: a quiet exit 0, later signals ignored
-        topics.init(args)
+    with lifecycle.node_process() as stopping:  # SIGINT/SIGTERM: a quiet exit 0, later signals ignored
+        lifecycle.init(args)
         node = None
         try:
             if not stopping.is_set():
                 node = FoxgloveBridge()
-                topics.spin([node], stopping, SingleThreadedExecutor())
+                lifecycle.spin([node], stopping, SingleThreadedExecutor())
         except ValueError as error:
             if stopping.is_set():
                 return
             print(f"foxglove_bridge: {error}", file=sys.stderr)
             raise SystemExit(2) from None
         finally:
-            topics.bound_teardown()
+            lifecycle.bound_teardown()
             if node is not None:
                 node.close()
                 node.destroy_node()

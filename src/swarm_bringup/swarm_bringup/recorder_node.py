@@ -22,7 +22,6 @@ from pathlib import Path
 
 import rclpy
 from ament_index_python.packages import get_package_share_directory
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
@@ -32,10 +31,11 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-import swarm_topics as topics
+from swarm_bringup.bringup_parameters import RECORDER_PARAMETERS
+from swarm_node import lifecycle
+from swarm_node.ros_parameters import declare
 
 # /swarm/states and /swarm/formation_status: the /uavN/state and /uavN/formation_status messages again
-TOPIC_PATTERN = r"^(/clock|/swarm/(?!(states|formation_status)$).*|/world/.*|/uav\d+/.*)$"
 RECORDER_DEPTH = 1000  # history of each raw subscription of the recorder
 
 
@@ -104,24 +104,19 @@ class RecorderNode(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.declare_parameter("output", "", ParameterDescriptor(
-            description="Bag folder to create (must not exist)", read_only=True))
-        self.declare_parameter("topic_pattern", TOPIC_PATTERN, ParameterDescriptor(
-            description="Regular expression of the topic names to record", read_only=True))
-        self.declare_parameter("discovery_period", 0.5, ParameterDescriptor(
-            description="Wall seconds between topic discoveries", read_only=True))
-        output = Path(self.get_parameter("output").value)
+        self.settings = declare(self, RECORDER_PARAMETERS)
+        output = Path(self.settings["output"])
         if not str(output) or output.exists():
             raise ValueError(f"parameter output: {output!s} must be a path that does not exist yet")
         output.parent.mkdir(parents=True, exist_ok=True)
-        self.pattern = re.compile(self.get_parameter("topic_pattern").value)
+        self.pattern = re.compile(self.settings["topic_pattern"])
         self.typestore = swarm_typestore()
         self.writer = Writer(output, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         # discovery is a wall-time matter: the simulated clock is held at 0 until the recorder is subscribed
-        self.create_timer(float(self.get_parameter("discovery_period").value), self._discover,
+        self.create_timer(float(self.settings["discovery_period"]), self._discover,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording to {output}")
 
@@ -169,17 +164,17 @@ class RecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    with topics.node_process() as stopping:  # later signals are ignored: close() always finishes the bag
-        topics.init(args)
+    with lifecycle.node_process() as stopping:  # later signals are ignored: close() always finishes the bag
+        lifecycle.init(args)
         node = None
         try:
             if not stopping.is_set():
                 node = RecorderNode()
-                topics.spin([node], stopping, SingleThreadedExecutor())
+                lifecycle.spin([node], stopping, SingleThreadedExecutor())
         finally:
             if node is not None:
                 node.close()
-            topics.bound_teardown()  # the bag is complete; the DDS teardown may not hold the exit up
+            lifecycle.bound_teardown()  # the bag is complete; the DDS teardown may not hold the exit up
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()

@@ -1,32 +1,48 @@
-"""The launcher's monitor node: follows the UAV states of a run (/swarm/states) until it is over.
+"""The run monitor: follows the UAV states of a run (/swarm/states) until it is over, then writes summary.json.
 
 A run is over when every UAV has arrived or collided, when the simulated time passes the
-timeout, when a process died, or when the launcher got SIGINT/SIGTERM. The collected states are
-turned into the run's metrics by swarm_bringup.run_metrics. The monitor subscribes reliably
-(every state and formation status of the run, so that the metrics of a lockstep run are the same
-every time) and takes every ready message between its checks of the run (every 0.1 s of wall time).
+timeout, when a process died (the launcher's children), or on SIGINT/SIGTERM. The collected
+states are turned into the run's metrics by swarm_bringup.run_metrics. The monitor subscribes
+reliably (every state and formation status of the run, so that the metrics of a lockstep run are
+the same every time) and takes every ready message between its checks of the run (every 0.1 s of
+wall time).
+
+``swarm run`` runs it inside the launcher's process (it also watches the children); under
+``ros2 launch`` it is the ``run_monitor`` node (``ros2 run swarm_bringup run_monitor``) whose exit
+ends the launch. Both take the parameters of swarm_bringup.bringup_parameters.MONITOR_PARAMETERS
+from the run description and write the same summary.json.
 """
 
 from __future__ import annotations
 
+import json
+import sys
+import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
+from rclpy.parameter import Parameter as RosParameter
 
 import swarm_topics as topics
-from swarm_bringup.run_metrics import TraceBuilder, run_metrics
+from swarm_bringup.bringup_parameters import MONITOR_PARAMETERS
+from swarm_bringup.run_metrics import TraceBuilder, formation_graph, run_metrics
+from swarm_bringup.run_summary import mission_succeeded, write_summary
 from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmPlan, SwarmState
+from swarm_node import lifecycle
+from swarm_node.parameters import ParameterError
+from swarm_node.ros_parameters import declare
 from swarm_topics.swarm_states import unpack_swarm_state
+from uav_agent.consensus_cli import ConfigError, load_config
 from world_sim.messages import seconds_of
-from world_sim.scenario import Scenario
-from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED
+from world_sim.scenario import ScenarioError, load_scenario
+from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED
 
-STARTUP_TIMEOUT = 120.0  # wall s for the first plan and first simulated second
 DRAIN_TIME = 0.5  # wall s to take the last states and statuses after the run is over
 
 
@@ -40,19 +56,25 @@ class RunOutcome:
 class RunMonitor(Node):
     """Collects states, formation status and plan ids of every UAV."""
 
-    def __init__(self, scenario: Scenario, batched_status: bool = False) -> None:
-        """``batched_status``: the agents send their statuses batched per process (/swarm/formation_status)."""
-        super().__init__("swarm_monitor")
-        self.trace = TraceBuilder([int(i) for i in scenario.uav_ids])
+    def __init__(self, parameters: dict[str, Any] | None = None) -> None:
+        """``parameters``: values of MONITOR_PARAMETERS given in-process (the launcher), else from --ros-args."""
+        overrides = [RosParameter(name, value=value) for name, value in (parameters or {}).items()]
+        super().__init__("swarm_monitor", parameter_overrides=overrides)
+        self.settings = declare(self, MONITOR_PARAMETERS)
+        self.scenario = load_scenario(self.settings["scenario"])
+        formation = self.settings["formation_config"]
+        self.graph = formation_graph(load_config(Path(formation))) if formation else None
+        self.trace = TraceBuilder([int(i) for i in self.scenario.uav_ids])
         self.sim_time = 0.0
         self.create_subscription(SwarmState, topics.SWARM_STATES, self._on_states, topics.CONTROL_QOS)
-        if batched_status:
+        if self.settings["batched_status"]:
             self.create_subscription(FormationStatusArray, topics.SWARM_FORMATION_STATUS,
                                      lambda msg: [self._on_formation(status) for status in msg.statuses],
                                      topics.STATUS_QOS)
-        for uav_id in scenario.uav_ids if not batched_status else ():
-            self.create_subscription(FormationStatus, topics.uav_formation_status(int(uav_id)), self._on_formation,
-                                     topics.STATUS_QOS)
+        else:
+            for uav_id in self.scenario.uav_ids:
+                self.create_subscription(FormationStatus, topics.uav_formation_status(int(uav_id)),
+                                         self._on_formation, topics.STATUS_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
 
     def _on_states(self, msg: SwarmState) -> None:
@@ -82,55 +104,106 @@ def _drain(executor: EventsExecutor) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
-def monitor_run(scenario: Scenario, processes, *, timeout: float, real_time_factor: float,
-                interrupted: dict, startup_timeout: float = STARTUP_TIMEOUT,
-                graph: tuple[list[tuple[int, int]], int | None] | None = None,
-                batched_status: bool = False) -> RunOutcome:
-    """Spin the monitor until the run is over; return its metrics (with the relative formation
-    metrics over ``graph`` = (edges, leader)) and why it stopped."""
-    topics.yield_to_control_loop()  # (the nodes were started already: they keep their priority)
-    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # the launcher handles SIGINT/SIGTERM
-    node = RunMonitor(scenario, batched_status)
-    executor = EventsExecutor()  # it takes every state of the run: the executor with the least CPU per callback
-    executor.add_node(node)
+def follow_run(node: RunMonitor, executor: EventsExecutor, stopped: threading.Event, processes=None) -> RunOutcome:
+    """Spin the monitor until the run is over (``stopped``: a stop signal; ``processes``: the launcher's
+    children, a crash ends the run); return the summary (metrics and the run's settings) and why it stopped."""
+    settings = node.settings
+    timeout, rtf, startup_timeout = settings["timeout"], settings["real_time_factor"], settings["startup_timeout"]
     began = time.monotonic()
     started_at: float | None = None
     reason = "timeout"
     crashed: list = []
-    wall_limit = startup_timeout + 3.0 * timeout / (real_time_factor if real_time_factor > 0 else 1.0)
+    wall_limit = startup_timeout + 3.0 * timeout / (rtf if rtf > 0 else 1.0)
     next_check = 0.0
+    while True:
+        executor.spin_once(timeout_sec=0.05)
+        if time.monotonic() < next_check:
+            continue
+        next_check = time.monotonic() + 0.1
+        if stopped.is_set():
+            reason = "interrupted"
+            break
+        crashed = processes.crashed() if processes is not None else []
+        if crashed:
+            reason = "process exited"
+            break
+        if started_at is None and node.sim_time > 0:
+            started_at = time.monotonic()
+        modes = node.trace.latest_modes()
+        if modes is not None and np.all((modes == MODE_ARRIVED) | (modes == MODE_COLLIDED)):
+            reason = "all UAVs arrived" if np.all(modes == MODE_ARRIVED) else "all UAVs done (collisions)"
+            _drain(executor)
+            break
+        if node.sim_time >= timeout:  # (the world stops there: end_time)
+            reason = "simulated-time timeout"
+            _drain(executor)
+            break
+        if time.monotonic() - began > wall_limit or (started_at is None
+                                                      and time.monotonic() - began > startup_timeout):
+            reason = "wall-time timeout" if started_at else "start-up timeout (no plan or clock)"
+            break
+    wall = time.monotonic() - (started_at or began)
+    summary = run_metrics(node.trace.build(wall_time=wall, until=timeout), node.scenario, graph=node.graph)
+    summary.update(json.loads(settings["context"]))
+    summary["stop_reason"] = reason
+    return RunOutcome(summary, reason, crashed)
+
+
+class _Flag:
+    """The launcher's interrupt dict seen as an event (set once a signal number is in it)."""
+
+    def __init__(self, interrupted: dict) -> None:
+        self.interrupted = interrupted
+
+    def is_set(self) -> bool:
+        return self.interrupted.get("signal") is not None
+
+
+def monitor_run(parameters: dict[str, Any], processes, interrupted: dict) -> RunOutcome:
+    """The launcher's in-process monitor: follow the run with ``parameters`` (the run description's
+    monitor spec) until it is over; ``interrupted['signal']`` set by the launcher's signal handler."""
+    lifecycle.yield_to_control_loop()  # (the nodes were started already: they keep their priority)
+    lifecycle.init([])  # the launcher handles SIGINT/SIGTERM
+    node = RunMonitor(parameters)
+    executor = EventsExecutor()  # it takes every state of the run: the executor with the least CPU per callback
+    executor.add_node(node)
     try:
-        while True:
-            executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() < next_check:
-                continue
-            next_check = time.monotonic() + 0.1
-            if interrupted["signal"] is not None:
-                reason = "interrupted"
-                break
-            crashed = processes.crashed()
-            if crashed:
-                reason = "process exited"
-                break
-            if started_at is None and node.sim_time > 0:
-                started_at = time.monotonic()
-            modes = node.trace.latest_modes()
-            if modes is not None and np.all((modes == MODE_ARRIVED) | (modes == MODE_COLLIDED)):
-                reason = "all UAVs arrived" if np.all(modes == MODE_ARRIVED) else "all UAVs done (collisions)"
-                _drain(executor)
-                break
-            if node.sim_time >= timeout:  # (the world stops there: end_time)
-                reason = "simulated-time timeout"
-                _drain(executor)
-                break
-            if time.monotonic() - began > wall_limit or (started_at is None
-                                                          and time.monotonic() - began > startup_timeout):
-                reason = "wall-time timeout" if started_at else "start-up timeout (no plan or clock)"
-                break
-        wall = time.monotonic() - (started_at or began)
-        summary = run_metrics(node.trace.build(wall_time=wall, until=timeout), scenario, graph=graph)
+        return follow_run(node, executor, _Flag(interrupted), processes)  # type: ignore[arg-type]
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return RunOutcome(summary, reason, crashed)
+
+
+def main(args: list[str] | None = None) -> None:
+    """``ros2 run swarm_bringup run_monitor --ros-args -p scenario:=...``: follow one run and write its summary.
+
+    Exit 0 when every UAV reached its goal without collision or the monitor was stopped (Ctrl-C,
+    ``ros2 launch`` shutting down), else 1.
+    """
+    code = 0
+    with lifecycle.node_process() as stopping:
+        lifecycle.init(args)
+        lifecycle.yield_to_control_loop()
+        try:
+            node = RunMonitor()
+        except (ParameterError, ScenarioError, ConfigError) as error:
+            print(f"run_monitor: {error}", file=sys.stderr)
+            rclpy.try_shutdown()
+            raise SystemExit(2) from None
+        executor = EventsExecutor()
+        executor.add_node(node)
+        try:
+            outcome = follow_run(node, executor, stopping)
+            write_summary(outcome.summary, Path(node.settings["summary"]))
+            code = 0 if outcome.reason == "interrupted" or mission_succeeded(outcome.summary) else 1
+        finally:
+            lifecycle.bound_teardown()
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()

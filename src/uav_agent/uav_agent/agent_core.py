@@ -1,7 +1,7 @@
 """One UAV's agent as a pure model: what it has heard, what it flies, what it commands.
 
 The agent node feeds it messages (as arrays) and asks for a command at every own-state update.
-Formation mode: every UAV flies its own planned timed path (leader_follower.TimedPath, the
+Formation mode: every UAV flies its own planned timed path (world_sim.timed_path.TimedPath, the
 common virtual-leader time base being the plan's pose stamps); the formation offsets are the
 planned relative positions r_mn(t) = ref_m(t) - ref_n(t), and the Eq. (14) coupling with the
 graph neighbours acts on the delayed states (t - tau) interpolated from per-neighbour histories.
@@ -35,12 +35,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uav_agent.consensus import NeighbourHistories, StateHistory
-from uav_agent.consensus_cli import FormationConfig
+from uav_agent.formation_config import FormationConfig
 from uav_agent.formation_controller import agent_formation_accel, leader_corrected
-from uav_agent.leader_follower import TimedPath
+from world_sim.timed_path import TimedPath
+from world_sim.uav_modes import MODE_FLYING
 
 DROP_REASONS = ("invalid", "unknown_id", "stale", "injected_loss", "plans_rejected")
-MODE_FLYING = 1  # swarm_msgs/UavState.MODE_FLYING: the UAV follows its agent's commands
 _MASK64 = (1 << 64) - 1
 DRAW_LOSS, DRAW_JITTER = 0, 1
 
@@ -100,6 +100,12 @@ def _finite(*arrays: NDArray) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
 
+def _flyable(times: NDArray, waypoints: NDArray) -> bool:
+    """Whether a planned path can be flown: >= 2 finite poses (times (P,), waypoints (P, 3)), times increasing."""
+    return len(times) >= 2 and waypoints.shape == (len(times), 3) and _finite(times, waypoints) \
+        and not np.any(np.diff(times) <= 0)
+
+
 def _finite_sample(stamp: float, position: NDArray, velocity: NDArray) -> bool:
     """Whether one state sample is finite (on Python floats: ~10x faster than numpy for (3,) rows)."""
     return math.isfinite(stamp) and all(map(math.isfinite, np.asarray(position).ravel().tolist())) \
@@ -111,10 +117,8 @@ def timed_plan(paths: Mapping[int, tuple[NDArray, NDArray]], blend_time: float) 
     (a malformed path stays as it is: :meth:`FormationAgent.set_plan` rejects and counts it)."""
     timed: dict[int, TimedPath | tuple] = {}
     for uav, (times, waypoints) in paths.items():
-        try:
-            timed[uav] = TimedPath(times, waypoints, blend_time=blend_time)
-        except ValueError:
-            timed[uav] = (times, waypoints)
+        flyable = _flyable(np.asarray(times, dtype=float), np.asarray(waypoints, dtype=float))
+        timed[uav] = TimedPath(waypoints, times, blend_time=blend_time) if flyable else (times, waypoints)
     return timed
 
 
@@ -152,11 +156,10 @@ class FormationAgent:
     # ---- inputs
     def _timed_path(self, times: NDArray, waypoints: NDArray) -> TimedPath | None:
         times, waypoints = np.asarray(times, dtype=float), np.asarray(waypoints, dtype=float)
-        if len(times) < 2 or waypoints.shape != (len(times), 3) or not _finite(times, waypoints) \
-                or np.any(np.diff(times) <= 0):
+        if not _flyable(times, waypoints):
             self.dropped["plans_rejected"] += 1
             return None
-        return TimedPath(times, waypoints, blend_time=self.link.blend_time)
+        return TimedPath(waypoints, times, blend_time=self.link.blend_time)
 
     def set_plan(self, plan_id: int, paths: Mapping[int, tuple[NDArray, NDArray] | TimedPath]) -> bool:
         """All UAVs' planned (times, waypoints) of a swarm plan: the neighbours' references.
@@ -237,13 +240,13 @@ class FormationAgent:
             return None
         self._release(now)
         path = self.own_path
-        slot = path.reference(min(now, path.end_time))
+        slot = path.reference(min(now, path.arrival_time))
         delayed = now - self.link.tau
         own = self.own_history.query(delayed) or (self.position, self.velocity)
         fresh = [n for n in self.input_ids
                  if now - self.last_heard.get(n, -math.inf) <= self.link.neighbour_timeout
                  and self.neighbour_modes.get(n) == MODE_FLYING
-                 and n in self.plan_paths and delayed < self.plan_paths[n].end_time]
+                 and n in self.plan_paths and delayed < self.plan_paths[n].arrival_time]
         reference, leader_heard = slot, False
         if self.follows_leader and self.config.leader in fresh:
             sample = self.histories[self.config.leader].query(delayed)
@@ -252,7 +255,7 @@ class FormationAgent:
                                                            sample[0], sample[1]), True
         fresh = [n for n in fresh if n in self.weights]
         heard, positions, velocities, weights, offsets, rates = [], [], [], [], [], []
-        if fresh and self.uav_id in self.plan_paths and delayed < self.plan_paths[self.uav_id].end_time:
+        if fresh and self.uav_id in self.plan_paths and delayed < self.plan_paths[self.uav_id].arrival_time:
             mine = self.plan_paths[self.uav_id].reference(delayed)
             for n in fresh:
                 sample = self.histories[n].query(delayed)

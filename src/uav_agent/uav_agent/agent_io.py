@@ -1,43 +1,39 @@
-"""The inputs and outputs of an agent process: state samples, and the batched topics of grouped agents.
+"""The inputs and outputs of an agent process: state samples, the batched topics of grouped agents, messages.
 
 StateSample is one UAV state as the agent uses it (from a swarm_msgs/UavState, a packed
 swarm_msgs/SwarmState row or a nav_msgs/Odometry). StateRouter subscribes once per process to the
 states its agents listen to, PlanStore to the swarm plan; CommandBatch sends a process's commands
-and formation statuses of one state stamp as one message each (see agent_node's module docstring
-for when they are used).
+and formation statuses of one state stamp as one message each, when uav_agent.batch_completion
+says so (see agent_node's module docstring for when they are used). ``formation_status``,
+``accel_command`` and ``velocity_setpoint`` build the agent's output messages.
 """
 
 from __future__ import annotations
 
-import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Vector3
+from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 import swarm_topics as topics
 from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmCommand, SwarmPlan, SwarmState, UavState
 from swarm_topics.swarm_states import unpack_swarm_state
-from uav_agent.agent_core import timed_plan
+from uav_agent.agent_core import AgentCommand, timed_plan
+from uav_agent.batch_completion import Batch, BatchCompletion
 from uav_agent.frames import body_to_world
-from uav_agent.leader_follower import TimedPath
+from world_sim.messages import nanoseconds_of, seconds_of
+from world_sim.timed_path import TimedPath
 
 PLANS_KEPT = 4  # swarm plans kept by id (the one in force and the ones announced after it)
 
 
-def seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def nanoseconds(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def xyz(vector) -> np.ndarray:
+def xyz(vector: Vector3) -> np.ndarray:
+    """A geometry_msgs Vector3/Point as a (3,) array."""
     return np.array([vector.x, vector.y, vector.z])
 
 
@@ -59,8 +55,11 @@ class StateSample:
                    int(msg.plan_id))
 
     @classmethod
-    def from_odometry(cls, uav_id: int, msg: Odometry, plan_id: int) -> StateSample:
-        """A nav_msgs/Odometry: body-frame twist rotated into the world; ValueError if its attitude is unusable."""
+    def from_odometry(cls, uav_id: int, msg: Odometry, plan_id: int, world_frame: str = "") -> StateSample:
+        """A nav_msgs/Odometry: body-frame twist rotated into the world; ValueError if its header frame is not
+        ``world_frame`` ('' accepts any) or its attitude is unusable."""
+        if world_frame and msg.header.frame_id != world_frame:
+            raise ValueError(f"frame {msg.header.frame_id!r} is not {world_frame!r}")
         q = msg.pose.pose.orientation
         velocity = body_to_world((q.w, q.x, q.y, q.z), xyz(msg.twist.twist.linear))
         return cls(uav_id, msg.header.stamp, xyz(msg.pose.pose.position), velocity, UavState.MODE_FLYING, plan_id)
@@ -137,7 +136,7 @@ class PlanStore:
     def _on_plan(self, msg: SwarmPlan) -> None:
         plan_id, paths = int(msg.plan_id), {}
         for uav_id, path in zip(msg.uav_ids, msg.paths, strict=False):
-            paths[int(uav_id)] = (np.array([seconds(p.header.stamp) for p in path.poses]),
+            paths[int(uav_id)] = (np.array([seconds_of(p.header.stamp) for p in path.poses]),
                                   np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z]
                                             for p in path.poses]).reshape(-1, 3))
         self.plans[plan_id] = paths
@@ -157,23 +156,12 @@ class PlanStore:
 
 class CommandBatch:
     """The commands and formation statuses of all the agents of one process with
-    ``command_output: swarm_commands``.
-
-    Each agent reports every own-state stamp it has answered, with its command (None when it has
-    none: arrived, no plan yet) and its formation status if one is due. The batch of a stamp is
-    published as one SwarmCommand (and one FormationStatusArray) once every member has answered
-    that stamp or a later one; a member's newer stamp first sends an older incomplete batch, and
-    :meth:`flush_stale` sends one older than ``timeout`` wall s.
-    """
+    ``command_output: swarm_commands``: published as one SwarmCommand (and one
+    FormationStatusArray) per state stamp when uav_agent.batch_completion.BatchCompletion says so."""
 
     def __init__(self) -> None:
-        self.members: dict[int, int] = {}  # uav_id -> newest stamp answered, ns
+        self.completion: BatchCompletion[Time, FormationStatus] = BatchCompletion()
         self.command_pub = self.status_pub = None
-        self.stamp: Time | None = None
-        self.stamp_ns = -1
-        self.since = 0.0
-        self.commands: dict[int, tuple[float, float, float]] = {}
-        self.statuses: list[FormationStatus] = []
 
     def join(self, node: Node, uav_id: int) -> None:
         """``uav_id``'s agent answers through this batch (the first member's node publishes)."""
@@ -181,34 +169,29 @@ class CommandBatch:
             self.command_pub = node.create_publisher(SwarmCommand, topics.SWARM_COMMANDS, topics.CONTROL_QOS)
             self.status_pub = node.create_publisher(FormationStatusArray, topics.SWARM_FORMATION_STATUS,
                                                     topics.STATUS_QOS)
-        self.members[uav_id] = -1
+        self.completion.join(uav_id)
 
     def answer(self, uav_id: int, stamp: Time, acceleration: tuple[float, float, float] | None,
-               status: FormationStatus | None = None) -> None:
-        """``uav_id`` answered the state of ``stamp`` (a repeated stamp: the world asks again)."""
-        stamp_ns = nanoseconds(stamp)
-        if stamp_ns != self.stamp_ns:
-            self.flush()
-            self.stamp, self.stamp_ns, self.since = stamp, stamp_ns, time.monotonic()
-        self.members[uav_id] = max(self.members[uav_id], stamp_ns)
-        if acceleration is not None:
-            self.commands[uav_id] = acceleration
-        if status is not None:
-            self.statuses.append(status)
-        if min(self.members.values()) >= stamp_ns:
-            self.flush()
+               status: FormationStatus | None, wall: float) -> None:
+        """``uav_id`` answered the state of ``stamp`` at wall time ``wall`` (a repeated stamp: the world asks again)."""
+        for batch in self.completion.answer(uav_id, nanoseconds_of(stamp), stamp, acceleration, status, wall):
+            self._send(batch)
 
-    def flush(self) -> None:
-        """Publish the pending commands and statuses (if any), one message each."""
-        if self.commands:
-            msg = SwarmCommand(uav_ids=list(self.commands))
-            msg.header.stamp = self.stamp
+    def flush_stale(self, timeout: float, wall: float) -> None:
+        """Send a batch that waited ``timeout`` wall s for its missing members as it is."""
+        batch = self.completion.stale(timeout, wall)
+        if batch is not None:
+            self._send(batch)
+
+    def _send(self, batch: Batch[Time, FormationStatus]) -> None:
+        if batch.commands:
+            msg = SwarmCommand(uav_ids=list(batch.commands))
+            msg.header.stamp = batch.stamp
             msg.header.frame_id = "world"
-            msg.accelerations = [Vector3(x=x, y=y, z=z) for x, y, z in self.commands.values()]
+            msg.accelerations = [Vector3(x=x, y=y, z=z) for x, y, z in batch.commands.values()]
             self.command_pub.publish(msg)
-        if self.statuses:
-            self.send_statuses(self.statuses)
-        self.commands, self.statuses = {}, []
+        if batch.statuses:
+            self.send_statuses(batch.statuses)
 
     def send_statuses(self, statuses: list[FormationStatus]) -> None:
         """Publish formation statuses now (a holding agent's, outside any answer)."""
@@ -216,7 +199,42 @@ class CommandBatch:
         msg.header.stamp = statuses[0].header.stamp
         self.status_pub.publish(msg)
 
-    def flush_stale(self, timeout: float) -> None:
-        """Send a batch that waited ``timeout`` wall s for its missing members as it is."""
-        if (self.commands or self.statuses) and time.monotonic() - self.since > timeout:
-            self.flush()
+
+def formation_status(uav_id: int, stamp: Time, command: AgentCommand | None, mode: int, dropped: Counter[str],
+                     tau: float) -> FormationStatus:
+    """The swarm_msgs/FormationStatus of an answer (``command`` None: no command, the figures are nan)."""
+    status = FormationStatus(
+        uav_id=uav_id, consensus_delay=float(tau), mode=mode,
+        formation_error=float(command.formation_error) if command else float("nan"),
+        velocity_disagreement=float(command.velocity_disagreement) if command else float("nan"),
+        neighbours_heard=list(command.neighbours_heard) if command else [],
+        leader_heard=bool(command.leader_heard) if command else False,
+        dropped_invalid=dropped["invalid"], dropped_unknown_id=dropped["unknown_id"],
+        dropped_stale=dropped["stale"], dropped_injected_loss=dropped["injected_loss"],
+        plans_rejected=dropped["plans_rejected"])
+    if command:
+        status.plan_deviation.x, status.plan_deviation.y, status.plan_deviation.z = map(float, command.plan_deviation)
+    else:
+        status.plan_deviation.x = status.plan_deviation.y = status.plan_deviation.z = float("nan")
+    status.header.stamp = stamp
+    return status
+
+
+def accel_command(stamp: Time, acceleration: tuple[float, float, float], frame: str) -> AccelStamped:
+    """The commanded acceleration answering the state of ``stamp`` (/uavN/cmd_accel)."""
+    out = AccelStamped()
+    out.header.stamp = stamp
+    out.header.frame_id = frame
+    out.accel.linear.x, out.accel.linear.y, out.accel.linear.z = acceleration
+    return out
+
+
+def velocity_setpoint(stamp: Time, velocity: np.ndarray, acceleration: tuple[float, float, float], horizon: float,
+                      frame: str) -> TwistStamped:
+    """The velocity setpoint v + a * horizon in the world frame (/uavN/cmd_vel)."""
+    setpoint = TwistStamped()
+    setpoint.header.stamp = stamp
+    setpoint.header.frame_id = frame
+    setpoint.twist.linear.x, setpoint.twist.linear.y, setpoint.twist.linear.z = \
+        map(float, velocity + np.asarray(acceleration) * horizon)
+    return setpoint

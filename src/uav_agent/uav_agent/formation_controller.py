@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uav_agent.consensus import ConsensusGains, agent_consensus_accel, consensus_accel
-from uav_agent.leader_follower import Reference
+from world_sim.timed_path import Reference
 
 
 @dataclass(frozen=True)

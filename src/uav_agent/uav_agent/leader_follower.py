@@ -23,36 +23,28 @@ References (all SI, world ENU; heading χ = atan2(v_y, v_x) from +x towards +y):
   +2, +4, +6, +8 km to the left, UAV 2, 4, 6, 8 at the same distances to the right. Slot velocity
   and acceleration use χ̇ = (v_x a_y − v_y a_x)/|v_xy|² and χ̈ = 0 (exact on straight legs and
   on constant-speed horizontal arcs; the slot acceleration jumps at fillet ends).
-* :class:`TimedPath` / :class:`PathFormation` — the per-UAV mode: every UAV has its own planned
-  path with pose times (same time base for all), sampled at the common time t; the legs are
-  linear in time with optional parabolic blends of ``blend_time`` at the interior poses (C¹; the
-  blended reference cuts the corner). Then the formation offsets r_mn(t) = ref_m(t) − ref_n(t) are
-  time-varying.
+* :class:`PathFormation` — the per-UAV mode: every UAV has its own planned path with pose times
+  (world_sim.timed_path.TimedPath, the planner's type; same time base for all), sampled at the
+  common time t; the legs are linear in time with optional parabolic blends of ``blend_time`` at
+  the interior poses (C¹; the blended reference cuts the corner). Then the formation offsets
+  r_mn(t) = ref_m(t) − ref_n(t) are time-varying.
 
 The controller on these references is uav_agent.formation_controller.
 """
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from world_sim.timed_path import Reference, TimedPath
+
 TABLE3_OFFSETS = np.array(
     [[0.0, 0.0, 0.0]] + [[0.0, sign * 2000.0 * k, 0.0] for k in range(1, 5) for sign in (1.0, -1.0)]
 )
 """(9, 3) body offsets (forward, left, up) in m: paper Table 3 line abreast with 2 km spacing."""
-
-
-@dataclass(frozen=True)
-class Reference:
-    """Reference position (m), velocity (m/s) and acceleration (m/s²), each (..., 3)."""
-
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -223,97 +215,6 @@ class OffsetFormation:
     def reference(self, t: float | np.ndarray) -> Reference:
         """Slot references at time(s) t: (..., n, 3)."""
         return slot_references(self.leader.reference(t), self.offsets)
-
-
-class TimedPath:
-    """One UAV's planned path with pose times: linear legs in time, parabolic blends at interior poses."""
-
-    def __init__(self, times: np.ndarray, waypoints: np.ndarray, blend_time: float = 0.0) -> None:
-        tt = np.asarray(times, dtype=float).reshape(-1)
-        w = np.asarray(waypoints, dtype=float)
-        if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2 or tt.shape != (w.shape[0],):
-            raise ValueError(f"times (M,) and waypoints (M, 3) with M ≥ 2 required, got {tt.shape}, {w.shape}")
-        if not (np.all(np.isfinite(tt)) and np.all(np.isfinite(w))):
-            raise ValueError("times/waypoints: must be finite")
-        if np.any(np.diff(tt) <= 0):
-            raise ValueError("times: must be strictly increasing")
-        if not (np.isfinite(blend_time) and blend_time >= 0):
-            raise ValueError(f"blend_time: must be ≥ 0, got {blend_time}")
-        self.times, self.waypoints, self.blend_time = tt, w, float(blend_time)
-        dt = np.diff(tt)
-        self._vel = np.diff(w, axis=0) / dt[:, None]
-        half = np.minimum(0.5 * dt[:-1], 0.5 * dt[1:])
-        self._delta = np.r_[0.0, np.minimum(0.5 * self.blend_time, half), 0.0]  # per pose; ends unblended
-        self._time_list = tt.tolist()
-        self.end_time = self._time_list[-1]  # s, the last pose's time (a float)
-        self._last_query: tuple[float, Reference] | None = None  # (t, reference): see _reference_at
-
-    @classmethod
-    def from_speed(cls, waypoints: np.ndarray, speed: float, t0: float = 0.0, blend_time: float = 0.0) -> TimedPath:
-        """Pose times from the arc length at a constant nominal speed (m/s)."""
-        w = _waypoints(waypoints)
-        if not (np.isfinite(speed) and speed > 0):
-            raise ValueError(f"speed: must be > 0, got {speed}")
-        s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(w, axis=0), axis=1))]
-        return cls(t0 + s / speed, w, blend_time)
-
-    def reference(self, t: float | np.ndarray) -> Reference:
-        """Reference at time(s) t (any shape S) → arrays (*S, 3); linear extrapolation outside the poses."""
-        if isinstance(t, float) or np.ndim(t) == 0:
-            return self._reference_at(float(t))
-        t = np.asarray(t, dtype=float)
-        tt, w = self.times, self.waypoints
-        k = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, tt.size - 2)
-        dt_k = (t - tt[k])[..., None]
-        pos = w[k] + self._vel[k] * dt_k
-        vel = self._vel[k]
-        acc = np.zeros_like(pos)
-        if tt.size > 2 and self.blend_time > 0:
-            i = np.where(np.abs(t - tt[k]) <= np.abs(tt[k + 1] - t), k, k + 1)  # nearest pose
-            d = self._delta[i]
-            inside = (np.abs(t - tt[i]) < d)[..., None]
-            ds = np.where(d > 0, d, 1.0)[..., None]
-            a_i = (self._vel[np.minimum(i, tt.size - 2)] - self._vel[i - 1]) / (2 * ds)
-            tau = (t - tt[i])[..., None]
-            v_in = self._vel[i - 1]
-            pos = np.where(inside, w[i] + v_in * tau + 0.5 * a_i * (tau + ds) ** 2, pos)
-            vel = np.where(inside, v_in + a_i * (tau + ds), vel)
-            acc = np.where(inside, a_i, acc)
-        return Reference(pos, vel, acc)
-
-    def _reference_at(self, t: float) -> Reference:
-        """:meth:`reference` at one time, the same arithmetic on (3,) rows (an agent's every command).
-
-        The last answer is kept: the agents of one process share a plan's paths, and each UAV's
-        reference at t - tau is asked for by its own agent and its neighbours' (the arrays returned
-        are shared, read-only by convention)."""
-        if self._last_query is not None and self._last_query[0] == t:
-            return self._last_query[1]
-        reference = self._evaluate_at(t)
-        self._last_query = (t, reference)
-        return reference
-
-    def _evaluate_at(self, t: float) -> Reference:
-        tt, w, last = self._time_list, self.waypoints, len(self._time_list) - 2
-        k = min(max(bisect_right(tt, t) - 1, 0), last)
-        pos, vel, acc = w[k] + self._vel[k] * (t - tt[k]), self._vel[k], np.zeros(3)
-        if last > 0 and self.blend_time > 0:
-            i = k if abs(t - tt[k]) <= abs(tt[k + 1] - t) else k + 1
-            d = self._delta[i]
-            if abs(t - tt[i]) < d:
-                a_i = (self._vel[min(i, last)] - self._vel[i - 1]) / (2 * d)
-                tau = t - tt[i]
-                v_in = self._vel[i - 1]
-                pos, vel, acc = w[i] + v_in * tau + 0.5 * a_i * (tau + d) ** 2, v_in + a_i * (tau + d), a_i
-        return Reference(pos, vel.copy(), acc)
-
-    def reanchored(self, t: float, position: np.ndarray, min_lead: float = 1.0) -> TimedPath:
-        """Path from ``position`` at time t through the poses later than t + min_lead (s)."""
-        p = np.asarray(position, dtype=float).reshape(3)
-        later = self.times > t + min_lead
-        if not later.any():
-            return TimedPath([t, t + 1.0], [p, p + self._vel[-1]], self.blend_time)
-        return TimedPath(np.r_[t, self.times[later]], np.vstack([p, self.waypoints[later]]), self.blend_time)
 
 
 class PathFormation:

@@ -47,13 +47,17 @@ constant u.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, overload
 
 import numpy as np
 
 G = 9.80665  # m/s², standard gravity
 
 
+@overload
+def _check(state: np.ndarray, accel: None = None) -> tuple[np.ndarray, None]: ...
+@overload
+def _check(state: np.ndarray, accel: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 def _check(state: np.ndarray, accel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     s = np.asarray(state, dtype=float)
     if s.ndim != 2 or s.shape[1] != 6:

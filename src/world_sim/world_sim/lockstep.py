@@ -21,6 +21,7 @@ This module is pure (no ROS): the world node feeds it messages and asks what blo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -115,6 +116,19 @@ class LockstepGate:
             else:
                 reasons.append(f"plan {self.pending.plan_id}")
         return reasons
+
+    def notices(self, ids: Sequence[int], sim_time: float) -> list[str]:
+        """The warnings of the last :meth:`blockers` at simulated time ``sim_time`` (``ids``: the UAV
+        ids by index): agents newly not waited for, an announced replan given up (reported once)."""
+        notes = []
+        if self.newly_silent:
+            notes.append(f"t={sim_time:.1f} s: agents of UAVs {[ids[i] for i in self.newly_silent]} silent for "
+                         f"{self.agent_timeout:g} s: not waiting for them")
+        if self.gave_up_on_plan:
+            self.gave_up_on_plan = False
+            notes.append(f"t={sim_time:.1f} s: the announced replan did not come within {self.plan_timeout:g} s: "
+                         "flying on")
+        return notes
 
 
 def steps_per_period(control_period: float, step_size: float) -> int:

@@ -6,8 +6,9 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
 
-from swarm_msgs.msg import CylinderObstacle, DynamicObstacle
+from swarm_msgs.msg import CylinderObstacle, DynamicObstacle, ObstacleSet, SwarmEvent
 from world_sim.obstacles import DynamicObstacles, StaticObstacles
+from world_sim.simulation import KIND_UAV, SafetyEvent, WorldSimulation
 
 
 def time_msg(seconds: float) -> Time:
@@ -47,3 +48,26 @@ def dynamic_obstacle_msgs(obstacles: DynamicObstacles, positions: NDArray, veloc
         msg.velocity.x, msg.velocity.y = map(float, velocities[index])
         msgs.append(msg)
     return msgs
+
+
+def obstacle_set(sim: WorldSimulation, stamp: Time) -> ObstacleSet:
+    """The obstacle observation of the world now: every static cylinder and the present moving ones."""
+    scenario = sim.scenario
+    msg = ObstacleSet(static_obstacles=static_obstacle_msgs(scenario.static_obstacles),
+                      dynamic_obstacles=dynamic_obstacle_msgs(scenario.dynamic_obstacles,
+                                                              sim.dynamic_obstacle_positions(),
+                                                              sim.dynamic_obstacle_velocities(), sim.time))
+    msg.header.stamp = stamp
+    msg.header.frame_id = "world"
+    return msg
+
+
+def swarm_event(event: SafetyEvent, ids: list[int]) -> SwarmEvent:
+    """A safety event (or goal arrival) with the UAV indices turned into ids."""
+    msg = SwarmEvent(kind=event.kind, uav_id=ids[event.uav_index],
+                     other_id=ids[event.other] if event.kind == KIND_UAV else event.other,
+                     distance=event.distance, threshold=event.threshold)
+    msg.header.stamp = time_msg(event.time)
+    msg.header.frame_id = "world"
+    msg.position.x, msg.position.y, msg.position.z = map(float, event.position)
+    return msg

@@ -76,14 +76,15 @@ class DynamicObstacles:
         count = len(self.radii)
         maneuver_times = np.full(count, np.inf) if self.maneuver_times is None else self.maneuver_times
         maneuver_velocities = self.velocities if self.maneuver_velocities is None else self.maneuver_velocities
-        object.__setattr__(self, "maneuver_times", np.asarray(maneuver_times, dtype=float).reshape(-1))
-        object.__setattr__(self, "maneuver_velocities",
-                           np.asarray(maneuver_velocities, dtype=float).reshape(-1, 2))
+        maneuver_times = np.asarray(maneuver_times, dtype=float).reshape(-1)
+        maneuver_velocities = np.asarray(maneuver_velocities, dtype=float).reshape(-1, 2)
+        object.__setattr__(self, "maneuver_times", maneuver_times)
+        object.__setattr__(self, "maneuver_velocities", maneuver_velocities)
         if not (len(self.positions) == len(self.velocities) == len(self.start_times) == count
-                == len(self.maneuver_times) == len(self.maneuver_velocities)):
+                == len(maneuver_times) == len(maneuver_velocities)):
             raise ValueError("dynamic obstacles: positions, velocities, radii, start_times and maneuvers "
                              "must match")
-        if np.any(self.maneuver_times < self.start_times):
+        if np.any(maneuver_times < self.start_times):
             raise ValueError("dynamic obstacles: a maneuver time must not precede the start time")
 
     @classmethod
@@ -98,7 +99,8 @@ class DynamicObstacles:
         The predicted obstacles are present from ``time`` on (planning never looks earlier).
         """
         radii = np.asarray(radii, dtype=float).reshape(-1)
-        return cls(positions, velocities, radii, np.full(len(radii), float(time)))
+        return cls(np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float), radii,
+                   np.full(len(radii), float(time)))
 
     def __len__(self) -> int:
         return len(self.radii)
@@ -108,6 +110,7 @@ class DynamicObstacles:
         times = np.asarray(times, dtype=float)[..., None]
         positions = self.positions + (times - self.start_times)[..., None] * self.velocities
         if include_maneuvers:
+            assert self.maneuver_times is not None and self.maneuver_velocities is not None  # __post_init__
             after = np.maximum(times - self.maneuver_times, 0.0)  # 0 before the maneuver (and for inf)
             positions = positions + after[..., None] * (self.maneuver_velocities - self.velocities)
         return positions
@@ -115,6 +118,7 @@ class DynamicObstacles:
     def velocities_at(self, times: ArrayLike, include_maneuvers: bool = False) -> NDArray[np.float64]:
         """Axis velocities at times (...,); shape (..., M, 2). Constant unless include_maneuvers."""
         times = np.asarray(times, dtype=float)[..., None]
+        assert self.maneuver_times is not None and self.maneuver_velocities is not None  # __post_init__
         turned = include_maneuvers & (times >= self.maneuver_times)
         return np.where(turned[..., None], self.maneuver_velocities, self.velocities)
 

@@ -15,7 +15,7 @@ the disturbances.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Set
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -115,7 +115,7 @@ class _Reader:
     def fail(self, key: str, rule: str) -> ScenarioError:
         return ScenarioError(self.source, key, rule)
 
-    def mapping(self, data: Any, key: str, required: set[str], optional: set[str] = frozenset()) -> dict:
+    def mapping(self, data: Any, key: str, required: set[str], optional: Set[str] = frozenset()) -> dict:
         if not isinstance(data, Mapping):
             raise self.fail(key or "<top>", f"must be a mapping, got {type(data).__name__}")
         unknown = sorted(set(map(str, data)) - required - set(optional))
@@ -266,7 +266,9 @@ def _parse_terrain(read: _Reader, data: Any, scale: float) -> GaussianTerrain:
 def _parse_uavs(read: _Reader, data: Any, scale: float, flying_range: NDArray,
                 terrain: GaussianTerrain) -> tuple[NDArray, NDArray, NDArray]:
     uavs = read.sequence(data, "uavs", allow_empty=False)
-    ids, starts, goals = [], [], []
+    ids: list[int] = []
+    starts: list[NDArray[np.float64]] = []
+    goals: list[NDArray[np.float64]] = []
     for i, uav in enumerate(uavs):
         key = f"uavs[{i}]"
         uav = read.mapping(uav, key, {"id", "start", "goal"}, {"role"})
@@ -370,7 +372,7 @@ def _parse_disturbances(read: _Reader, data: Any, scale: float, uav_ids: NDArray
         else:
             length_scale = 0.0
         seed = read.integer(item.get("seed", 0), f"{key}.seed", minimum=0)
-        wind = Wind(steady=tuple(map(float, steady)), turbulence_std=tuple(map(float, std)),
+        wind = Wind(steady=_triple(steady), turbulence_std=_triple(std),
                     length_scale=length_scale, reference_speed=cruise_speed, seed=seed)
     limits = []
     for i, item in enumerate(read.sequence(data.get("speed_limits", []), "disturbances.speed_limits")):
@@ -386,6 +388,12 @@ def _parse_disturbances(read: _Reader, data: Any, scale: float, uav_ids: NDArray
         max_speed = read.number(item["max_speed"], f"{key}.max_speed", positive=True) * scale
         limits.append(SpeedLimit(uav_id=uav, start=start, max_speed=max_speed, end=end))
     return Disturbances(wind=wind, speed_limits=tuple(limits))
+
+
+def _triple(vector: NDArray[np.float64]) -> tuple[float, float, float]:
+    """A 3-vector as a tuple of Python floats."""
+    x, y, z = map(float, vector)
+    return x, y, z
 
 
 def _turbulence_std(read: _Reader, value: Any, key: str) -> NDArray[np.float64]:

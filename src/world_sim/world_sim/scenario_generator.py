@@ -79,12 +79,13 @@ def generate_scenario(n_uavs: int, seed: int, size_km: float | None = None, n_ob
     goal_x = 0.9 * size
     goal_z = float(np.max(terrain.height(np.full(n_uavs, goal_x), lateral))) + GOAL_CLEARANCE
     grounds = terrain.height(np.zeros(n_uavs), lateral)
-    uavs = [{"id": uav_id, "role": "leader" if uav_id == 0 else "follower",
-             "start": [0.0, _round(y), _round(math.ceil(ground * 10) / 10)],
-             "goal": [_round(goal_x), _round(y), _round(goal_z)]}
-            for uav_id, (y, ground) in enumerate(zip(lateral.tolist(), grounds.tolist(), strict=True))]
+    uavs: list[dict[str, Any]] = [
+        {"id": uav_id, "role": "leader" if uav_id == 0 else "follower",
+         "start": [0.0, _round(y), _round(math.ceil(ground * 10) / 10)],
+         "goal": [_round(goal_x), _round(y), _round(goal_z)]}
+        for uav_id, (y, ground) in enumerate(zip(lateral.tolist(), grounds.tolist(), strict=True))]
     ends = np.array([[u[k][0], u[k][1]] for u in uavs for k in ("start", "goal")])
-    cylinders = []
+    cylinders: list[dict[str, Any]] = []
     attempts = 0
     while len(cylinders) < n_obstacles:
         attempts += 1

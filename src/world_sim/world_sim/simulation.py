@@ -33,8 +33,8 @@ from numpy.typing import NDArray
 from world_sim import safety
 from world_sim.disturbances import SpeedSchedule, WindField
 from world_sim.scenario import Scenario
+from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED, MODE_FLYING, MODE_HOLDING, MODE_IDLE  # (also from here)
 
-MODE_IDLE, MODE_FLYING, MODE_HOLDING, MODE_ARRIVED, MODE_COLLIDED = range(5)
 KIND_TERRAIN, KIND_OBSTACLE, KIND_DYNAMIC_OBSTACLE, KIND_UAV, KIND_GOAL_REACHED = range(5)
 
 

@@ -2,12 +2,11 @@
 /uavN/odom only while someone subscribes (see world_node's module docstring for why).
 
 The airspeed, heading and flight-path angle of a state are those of the air-relative velocity;
-odometry goes out every ``odometry_period`` simulated seconds (0: with every state).
+odometry goes out every ``odometry_period`` simulated seconds (0: with every state). Each UAV's
+flown path (for the markers) is recorded from the published positions.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -15,40 +14,32 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSCompatibility, qos_check_compatible
-from rclpy.topic_endpoint_info import TopicEndpointInfo
 
 import swarm_topics as topics
 from swarm_msgs.msg import SwarmState, UavState
 from swarm_topics.swarm_states import pack_swarm_state
 from world_sim import markers
+from world_sim.start_up import Endpoints, subscribers_reached
 
 
 class StateOutput:
     """The state publishers of the UAVs ``ids`` on ``node``."""
 
     def __init__(self, node: Node, ids: list[int], odometry_period: float) -> None:
-        if not (math.isfinite(odometry_period) and odometry_period >= 0):
-            raise ValueError(f"parameter odometry_period: must be a finite number >= 0, got {odometry_period}")
         self.ids = ids
         self.odometry_period = odometry_period
         self._next_odometry_time = 0.0
         self.swarm_pub = node.create_publisher(SwarmState, topics.SWARM_STATES, topics.CONTROL_QOS)
         self.state_pubs = [node.create_publisher(UavState, topics.uav_state(i), topics.CONTROL_QOS) for i in ids]
         self.odom_pubs = [node.create_publisher(Odometry, topics.uav_odom(i), topics.TELEMETRY_QOS) for i in ids]
+        self.flown = FlownPaths(len(ids))
 
     def reach(self, node: Node, names: set[str]) -> bool:
-        """Whether states published now reach the nodes ``names``: each subscribes to /swarm/states
-        or to every /uavN/state, and the publishers there are matched with every QoS-compatible
-        subscription the graph shows (discovery has completed, not only been announced)."""
-        swarm = node.get_subscriptions_info_by_topic(topics.SWARM_STATES)
-        per_uav = names - {info.node_name for info in swarm}
-        if names - per_uav and not _matched(self.swarm_pub, swarm):
-            return False
-        for uav_id, publisher in zip(self.ids, self.state_pubs, strict=True) if per_uav else ():
-            subscriptions = node.get_subscriptions_info_by_topic(topics.uav_state(uav_id))
-            if per_uav - {info.node_name for info in subscriptions} or not _matched(publisher, subscriptions):
-                return False
-        return True
+        """Whether states published now reach the nodes ``names`` (start_up.subscribers_reached of
+        the graph's subscriptions of /swarm/states and, only if needed, of each /uavN/state)."""
+        return subscribers_reached(names, _endpoints(node, topics.SWARM_STATES, self.swarm_pub),
+                                   (_endpoints(node, topics.uav_state(uav_id), publisher)
+                                    for uav_id, publisher in zip(self.ids, self.state_pubs, strict=True)))
 
     def publish(self, stamp: Time, time: float, plan_id: int, positions: np.ndarray, velocities: np.ndarray,
                 air_velocities: np.ndarray, modes: np.ndarray) -> None:
@@ -79,10 +70,28 @@ class StateOutput:
                 if wanted_odometry:
                     self.odom_pubs[index].publish(markers.odometry(state, f"uav{uav_id}/base_link"))
         self.swarm_pub.publish(swarm)
+        self.flown.record(positions)
 
 
-def _matched(publisher: Publisher, subscriptions: list[TopicEndpointInfo]) -> bool:
-    """The publisher (CONTROL_QOS) is matched with every subscription that can take its messages."""
+def _endpoints(node: Node, topic: str, publisher: Publisher) -> Endpoints:
+    """The subscriptions of ``topic``: their nodes, how many can take CONTROL_QOS, how many ``publisher`` matched."""
+    subscriptions = node.get_subscriptions_info_by_topic(topic)
     compatible = sum(qos_check_compatible(topics.CONTROL_QOS, info.qos_profile)[0] != QoSCompatibility.ERROR
                      for info in subscriptions)
-    return publisher.get_subscription_count() >= compatible
+    return Endpoints(frozenset(info.node_name for info in subscriptions), compatible,
+                     publisher.get_subscription_count())
+
+
+class FlownPaths:
+    """Each UAV's flown path as points ``markers.FLOWN_PATH_SPACING`` apart (pure)."""
+
+    def __init__(self, n_uavs: int) -> None:
+        self.paths: list[list[np.ndarray]] = [[] for _ in range(n_uavs)]
+        self.last = np.full((n_uavs, 3), np.inf)  # the last point of each path
+
+    def record(self, positions: np.ndarray) -> None:
+        """Append each position that lies more than the spacing from its path's last point."""
+        moved = np.flatnonzero(np.linalg.norm(positions - self.last, axis=1) > markers.FLOWN_PATH_SPACING)
+        for index in moved:
+            self.paths[index].append(positions[index].copy())
+        self.last[moved] = positions[moved]

@@ -35,6 +35,7 @@ timing.py); no loop runs over paths or samples. Choices where the paper is silen
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -71,7 +72,7 @@ def terrain_cost(paths: NDArray[np.float64], samples: NDArray[np.float64], terra
     in_zone = (_squared_distance(samples[..., :2], paths[:, None, None, 0, :2]) <= radius2) | (
         _squared_distance(samples[..., :2], paths[:, None, None, -1, :2]) <= radius2)
     too_low = np.where(in_zone, clearance < -GROUND_TOLERANCE_M, clearance < safety.terrain)
-    through = too_low.any(axis=(1, 2))
+    through = cast(NDArray[np.bool_], too_low.any(axis=(1, 2)))  # (n,): too_low is 3-D
     avg_r = np.maximum(clearance, 0.0).mean(axis=(1, 2))
     floor = cost.terrain_q / cost.terrain_penalty if cost.terrain_penalty > 0 else np.finfo(float).tiny
     f_tr = np.where(through, cost.terrain_penalty, cost.terrain_q / np.maximum(avg_r, floor))
@@ -82,7 +83,7 @@ def terrain_cost(paths: NDArray[np.float64], samples: NDArray[np.float64], terra
 def _squared_distance(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     """Squared Euclidean distance over the last axis (broadcasting), component-wise for speed."""
     difference = a - b
-    return sum(difference[..., axis] ** 2 for axis in range(difference.shape[-1]))
+    return cast(NDArray[np.float64], sum(difference[..., axis] ** 2 for axis in range(difference.shape[-1])))
 
 
 def _step(relative: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -157,4 +158,4 @@ def collision_violations(paths: NDArray[np.float64], samples: NDArray[np.float64
 
 def collision_cost(violations: NDArray[np.int64], cost: CostParameters) -> NDArray[np.float64]:
     """Eq. (7): collision cost f_CO = P_co x number of d_safe violations."""
-    return cost.collision_penalty * violations
+    return cast(NDArray[np.float64], cost.collision_penalty * violations)

@@ -153,6 +153,7 @@ class _Tracker:
     def cost_of(self, x: NDArray[np.float64]) -> PathCost:
         """Breakdown of the optimizer's best position (cached unless it is not the best evaluated)."""
         if self.best_x is not None and np.array_equal(x, self.best_x):
+            assert self.best_cost is not None  # set together with best_x
             return self.best_cost
         return evaluate_paths(self.encoding.decode(x[None]), self.context).path(0)
 
@@ -160,7 +161,7 @@ class _Tracker:
         cost = self.cost_of(info.best_x)
         for name in ("fitness", "f_le", "f_tr", "f_co", "constraint_penalty"):
             self.rows[name].append(getattr(cost, name))
-        self.rows["beta"].append(info.beta)
+        self.rows["beta"].append(float(info.beta))  # a float: minimize runs one trial
         return cost
 
     def history(self) -> ConvergenceHistory:
@@ -244,6 +245,7 @@ def plan_swarm(
                                   max_iter=max_iter, rng=generators[index].spawn(1)[0] if attempt else
                                   generators[index], callback=callback, options=options, x0=x0)
                 nit, nfev = nit + result.nit, nfev + result.nfev
+                assert tracker.best_x is not None and tracker.best_cost is not None  # minimize evaluated
                 best_x = tracker.best_x
                 if tracker.best_cost.feasible:
                     break

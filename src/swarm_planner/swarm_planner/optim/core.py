@@ -235,6 +235,7 @@ def _run(
         return _run_baseline(objective, low, high, method, n_particles, max_iter, n_trials, generator,
                              _check_x0(x0, low, high, n_particles), on_iteration, settings)
 
+    assert not isinstance(settings, CMAESOptions | DEOptions)  # a swarm method from here on
     positions = _initial_positions(low, high, (n_trials, n_particles), x0, generator)
     limit = None if settings.velocity_clamp is None else compact_bound(settings.velocity_clamp * (high - low))
     fitness, bad = _evaluate(objective, positions)
@@ -285,6 +286,7 @@ def _run_baseline(
     nfev, n_nonfinite = np.empty(n_trials, dtype=np.int64), np.empty(n_trials, dtype=np.int64)
     histories, messages = [], set()
     def on_round(completed: int, best_x: NDArray, best_fun: float) -> bool | None:
+        assert on_iteration is not None  # passed to the ledger only then
         return on_iteration(completed, best_x[None], np.array([best_fun]), np.ones(1))  # one trial only
 
     for trial, trial_generator in enumerate(generator.spawn(n_trials)):
@@ -292,8 +294,10 @@ def _run_baseline(
                                   None if on_iteration is None else on_round)
         try:
             if method == "cmaes":
+                assert isinstance(settings, CMAESOptions)
                 message = run_cmaes(ledger, settings, trial_generator, x0)
             else:
+                assert isinstance(settings, DEOptions)
                 message = run_differential_evolution(ledger, settings, n_particles, trial_generator, x0)
         except BudgetExhausted:
             message = f"Stopped by the callback after iteration {len(ledger.round_best) - 1}."
@@ -343,6 +347,7 @@ def minimize(
     """
 
     def on_iteration(nit: int, best_x: NDArray, best_fun: NDArray, beta: NDArray) -> bool | None:
+        assert callback is not None  # passed on only then
         return callback(IterationInfo(nit, best_x[0].copy(), float(best_fun[0]), float(beta[0]),
                                       n_particles * (nit + 1)))
 
@@ -386,6 +391,7 @@ def minimize_trials(
     """
 
     def on_iteration(nit: int, best_x: NDArray, best_fun: NDArray, beta: NDArray) -> bool | None:
+        assert callback is not None  # passed on only then
         return callback(IterationInfo(nit, best_x.copy(), best_fun.copy(), beta.copy(), n_particles * (nit + 1)))
 
     run = _run(objective, bounds, method, n_particles, max_iter, n_trials, rng, x0,

@@ -81,6 +81,7 @@ class FOPSORule(UpdateRule):
     def move(self, state: SwarmState, t: int, max_iter: int, rng: np.random.Generator) -> None:
         """V(t+1) from the GL memory and the attraction terms (clamped), then X(t+1) = X(t) + V(t+1)."""
         o = self.options
+        assert isinstance(o.alpha, tuple)  # normalised to (start, end) by FOPSOOptions.__post_init__
         alpha = linear_inertia(t, max_iter, *o.alpha)
         self.beta = np.full(state.positions.shape[0], alpha)
         if self._memory is None:

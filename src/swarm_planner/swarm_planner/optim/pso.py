@@ -71,6 +71,7 @@ class PSORule(UpdateRule):
     def move(self, state: SwarmState, t: int, max_iter: int, rng: np.random.Generator) -> None:
         """Eqs. (38)–(39): new velocities (clamped), then X(t+1) = X(t) + V(t+1)."""
         o = self.options
+        assert isinstance(o.w, tuple)  # normalised to (start, end) by PSOOptions.__post_init__
         w = linear_inertia(t, max_iter, *o.w)
         r1, r2 = rng.random((2, *state.positions.shape))
         v = pso_velocity(

@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from swarm_bringup.launcher import write_derived_formation
+from swarm_bringup.run_setup import write_derived_formation
 from world_sim.scenario import load_scenario
 from world_sim.scenario_generator import generate_scenario, scenario_yaml
 
@@ -93,7 +93,5 @@ def write_swarm_files(n: int, folder: Path) -> tuple[Path, Path]:
     scenario_path, formation_path = folder / f"swarm{n}.yaml", folder / f"formation{n}.yaml"
     command = f"./scripts/swarm scenario --uavs {n} --seed {GENERATED_SEED} --size {GENERATED_SIZE_KM:g}"
     scenario_path.write_text(scenario_yaml(generate_scenario(n, GENERATED_SEED, GENERATED_SIZE_KM), command))
-    problem = write_derived_formation(load_scenario(scenario_path), formation_path)
-    if problem is not None:
-        raise ValueError(problem)
+    write_derived_formation(load_scenario(scenario_path), formation_path)  # (RunError: a ValueError)
     return scenario_path, formation_path

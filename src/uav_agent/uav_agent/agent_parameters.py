@@ -1,0 +1,104 @@
+"""The agent node's ROS parameters as one plain table (defaults, meanings, ranges; config/swarm_params.yaml
+sets the values a run of the swarm uses), the rule on ``communication_delay``, and the process's
+one command-line option, ``--group``.
+
+``LINK_FIELDS`` maps the link parameters to the fields of :class:`uav_agent.agent_core.LinkSettings`
+(their defaults are its defaults).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping, Sequence
+
+from swarm_node.parameters import Parameter, table
+from uav_agent.agent_core import LinkSettings
+
+STATE_INPUTS = ("swarm", "swarm_states", "odometry")
+COMMAND_OUTPUTS = ("uav", "swarm_commands")
+FORMATION_DELAY = -1.0  # communication_delay: the formation config's consensus.tau
+
+_POSITIVE = {"minimum": 0.0, "open_minimum": True}  # "> 0"
+_NON_NEGATIVE = {"minimum": 0.0}  # ">= 0"
+_LINK = LinkSettings()
+
+LINK_FIELDS = {  # parameter -> LinkSettings field
+    "communication_delay": "tau", "extra_delay": "extra_delay", "delay_jitter": "delay_jitter",
+    "loss_probability": "loss_probability", "max_message_age": "max_message_age",
+    "future_tolerance": "future_tolerance", "neighbour_timeout": "neighbour_timeout",
+    "max_extrapolation": "max_extrapolation", "blend_time": "blend_time",
+}
+
+PARAMETERS = table((
+    Parameter("uav_id", 0, "UAV id (>= 0)", minimum=0, read_only=True),
+    Parameter("formation_config", "", "Formation/consensus YAML (config/formation.yaml)", read_only=True),
+    Parameter("seed", 0, "Seed of the loss/jitter injection", read_only=True),
+    Parameter("state_timeout", 2.0, "Hold when no own state came for this many wall seconds (> 0)", **_POSITIVE),
+    Parameter("status_period", 0.5, "Simulated seconds between formation status messages (> 0)", **_POSITIVE),
+    Parameter("wait_for_neighbours", True, "Command for a stamp only once every graph neighbour's state of that "
+              "stamp arrived (reproducible lockstep runs); false: as soon as the own state is there"),
+    Parameter("sync_timeout", 1.0, "Wall seconds to wait for the neighbours' states and the plan in force (> 0)",
+              **_POSITIVE),
+    Parameter("state_input", "swarm", "Where states come from: swarm (swarm_msgs/UavState on /uavN/state) | "
+              "swarm_states (swarm_msgs/SwarmState on /swarm/states) | odometry (nav_msgs/Odometry on /uavN/odom)",
+              choices=STATE_INPUTS, read_only=True),
+    Parameter("command_output", "uav", "Where commands go: uav (geometry_msgs/AccelStamped on /uavN/cmd_accel) | "
+              "swarm_commands (one swarm_msgs/SwarmCommand per process and stamp on /swarm/commands)",
+              choices=COMMAND_OUTPUTS, read_only=True),
+    Parameter("world_frame", "world", "Odometry input: the header frame_id states must be given in ('' accepts any)",
+              read_only=True),
+    Parameter("velocity_setpoint", False, "Also publish geometry_msgs/TwistStamped velocity setpoints on /uavN/cmd_vel",
+              read_only=True),
+    Parameter("setpoint_horizon", 0.1, "Velocity setpoint = v + a * horizon, s (> 0)", **_POSITIVE),
+    Parameter("communication_delay", FORMATION_DELAY, "Delay tau used by the consensus protocol, s (>= 0; -1: the "
+              "formation config's consensus.tau)", minimum=FORMATION_DELAY),
+    Parameter("extra_delay", _LINK.extra_delay, "Injected extra delay on neighbour links, s (>= 0)", **_NON_NEGATIVE),
+    Parameter("delay_jitter", _LINK.delay_jitter, "Injected uniform jitter on neighbour links, s (>= 0)",
+              **_NON_NEGATIVE),
+    Parameter("loss_probability", _LINK.loss_probability, "Injected neighbour-message loss probability in [0, 1]",
+              minimum=0.0, maximum=1.0),
+    Parameter("max_message_age", _LINK.max_message_age, "Drop messages older than this, s (>= 0)", **_NON_NEGATIVE),
+    Parameter("future_tolerance", _LINK.future_tolerance, "Drop messages stamped further ahead than this, s (>= 0)",
+              **_NON_NEGATIVE),
+    Parameter("neighbour_timeout", _LINK.neighbour_timeout, "Neighbour not heard for this long leaves the sum, s "
+              "(>= 0)", **_NON_NEGATIVE),
+    Parameter("max_extrapolation", _LINK.max_extrapolation, "Dead-reckon a neighbour's last sample at most this "
+              "long, s (>= 0; fixed at start-up: the neighbour histories are built with it)", **_NON_NEGATIVE,
+              read_only=True),
+    Parameter("blend_time", _LINK.blend_time, "Corner blending time of the reference path, s (>= 0; from the next "
+              "plan on)", **_NON_NEGATIVE),
+))
+
+
+def delay_error(values: Mapping[str, object]) -> str | None:
+    """The rule beyond the range (``declare``'s cross-check): ``communication_delay`` is -1 or >= 0."""
+    delay = values.get("communication_delay", FORMATION_DELAY)
+    if isinstance(delay, int | float) and FORMATION_DELAY < delay < 0:
+        return f"parameter communication_delay: must be >= 0 (or {FORMATION_DELAY:g}: the formation config's), " \
+               f"got {delay!r}"
+    return None
+
+
+def link_values(values: Mapping[str, object], formation_tau: float) -> dict[str, float]:
+    """The LinkSettings fields from the link parameters in ``values`` (communication_delay -1: ``formation_tau``)."""
+    fields = {field: float(values[name]) for name, field in LINK_FIELDS.items()}  # type: ignore[arg-type]
+    if fields["tau"] < 0:
+        fields["tau"] = formation_tau
+    return fields
+
+
+def parse_group(args: Sequence[str]) -> list[int] | None:
+    """The UAV ids of ``--group 0,1,2`` among the non-ROS arguments (None: one agent); a malformed value
+    exits 2 with a usage message (argparse)."""
+    parser = argparse.ArgumentParser(prog="agent_node")
+    parser.add_argument("--group", default=None, help="comma-separated UAV ids to run in this process")
+    options = parser.parse_args(list(args))
+    if options.group is None:
+        return None
+    try:
+        group = [int(i) for i in options.group.split(",")]
+    except ValueError:
+        parser.error(f"--group: expected comma-separated integers, got {options.group!r}")
+    if not group or min(group) < 0 or len(set(group)) != len(group):
+        parser.error("--group: ids must be distinct integers >= 0")
+    return group
