@@ -11,8 +11,8 @@ import pytest
 import yaml
 from conftest import REPO
 
-from uav_agent.consensus_cli import parse_config
 from uav_agent.derived_formation import body_offsets, derived_formation, lateral_chain
+from uav_agent.formation_config import parse_config
 
 BASE = yaml.safe_load((REPO / "config" / "formation.yaml").read_text())
 

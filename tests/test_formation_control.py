@@ -12,11 +12,11 @@ from swarm_analysis.closed_loop import FlightSettings, fly_formation
 from swarm_bringup.run_metrics import RunTrace, relative_errors, relative_formation_metrics
 from swarm_planner.mission.planning import plan_swarm
 from uav_agent.agent_core import FormationAgent, LinkSettings
-from uav_agent.consensus_cli import load_config, parse_config
 from uav_agent.delay_margin import leader_follower_margin
+from uav_agent.formation_config import load_config, parse_config
 from uav_agent.formation_controller import FormationGains, leader_corrected
-from uav_agent.leader_follower import Reference
 from world_sim.scenario import load_scenario
+from world_sim.timed_path import Reference
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = load_config(REPO / "config" / "formation.yaml")
@@ -196,23 +196,23 @@ def test_a_process_sends_its_agents_commands_of_one_stamp_as_one_message():
     publisher, statuses, batch = Publisher(), StatusPublisher(), CommandBatch()
     for uav_id in (0, 1, 2):
         batch.join(FakeNode(), uav_id)
-    batch.answer(0, Time(sec=1), (0.0, 0.0, 1.0), FormationStatus(uav_id=0))
-    batch.answer(2, Time(sec=1), None, FormationStatus(uav_id=2))  # arrived: answers without a command
+    batch.answer(0, Time(sec=1), (0.0, 0.0, 1.0), FormationStatus(uav_id=0), wall=0.0)
+    batch.answer(2, Time(sec=1), None, FormationStatus(uav_id=2), wall=0.0)  # arrived: answers without a command
     assert publisher.sent == statuses.sent == []  # UAV 1 has not answered t = 1 yet
-    batch.answer(1, Time(sec=1), (0.0, 0.0, 2.0))
+    batch.answer(1, Time(sec=1), (0.0, 0.0, 2.0), wall=0.0)
     assert publisher.sent == [(1, [0, 1], [1.0, 2.0])]
     assert statuses.sent == [(0, [0, 2])]  # the statuses due at t = 1, with their header stamp (0 here)
-    batch.answer(0, Time(sec=2), (0.0, 0.0, 3.0))
-    batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0))  # a newer stamp sends the older incomplete batch first
+    batch.answer(0, Time(sec=2), (0.0, 0.0, 3.0), wall=0.0)
+    batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0), wall=0.0)  # a newer stamp sends the older incomplete batch first
     assert publisher.sent[1:] == [(2, [0], [3.0])]
-    batch.flush_stale(timeout=60.0)
+    batch.flush_stale(timeout=60.0, wall=1.0)
     assert len(publisher.sent) == 2  # not stale yet
-    batch.flush_stale(timeout=0.0)
+    batch.flush_stale(timeout=0.5, wall=1.0)
     assert publisher.sent[2:] == [(3, [1], [4.0])]
-    batch.answer(0, Time(sec=3), (0.0, 0.0, 5.0))
-    batch.answer(2, Time(sec=3), None)
+    batch.answer(0, Time(sec=3), (0.0, 0.0, 5.0), wall=0.0)
+    batch.answer(2, Time(sec=3), None, wall=0.0)
     assert publisher.sent[3:] == [(3, [0], [5.0])]
-    batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0))  # the world asks again (start-up heartbeat): sent again
+    batch.answer(1, Time(sec=3), (0.0, 0.0, 4.0), wall=0.0)  # the world asks again (start-up heartbeat): sent again
     assert publisher.sent[4:] == [(3, [1], [4.0])]
     batch.send_statuses([FormationStatus(uav_id=1, mode=2)])  # a holding agent's status goes out at once
     assert statuses.sent[1:] == [(0, [1])]

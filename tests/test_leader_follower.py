@@ -5,16 +5,9 @@ import pytest
 
 from uav_agent.formation_controller import FormationGains, agent_formation_accel, formation_accel, slot_errors
 from uav_agent.graph import chain_graph
-from uav_agent.leader_follower import (
-    TABLE3_OFFSETS,
-    OffsetFormation,
-    PathFormation,
-    Reference,
-    TimedPath,
-    VirtualLeader,
-    slot_references,
-)
+from uav_agent.leader_follower import TABLE3_OFFSETS, OffsetFormation, PathFormation, VirtualLeader, slot_references
 from world_sim.dynamics import make_model
+from world_sim.timed_path import Reference, TimedPath
 
 SQUARE = np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0], [1000.0, 1000.0, 0.0], [0.0, 1000.0, 100.0]])
 CHAIN = chain_graph([8, 6, 4, 2, 0, 1, 3, 5, 7])
@@ -118,10 +111,10 @@ def test_slot_derivatives_match_finite_differences_on_an_arc():
 
 def test_timed_path_with_and_without_blends():
     w = np.array([[0.0, 0.0, 0.0], [400.0, 0.0, 0.0], [400.0, 400.0, 0.0]])
-    sharp = TimedPath.from_speed(w, 40.0, t0=2.0)
+    sharp = TimedPath.from_waypoints(w, 40.0, start_time=2.0)
     np.testing.assert_allclose(sharp.times, [2.0, 12.0, 22.0])
     np.testing.assert_allclose(sharp.reference(np.array([2.0, 12.0, 22.0])).position, w)
-    smooth = TimedPath(sharp.times, w, blend_time=4.0)
+    smooth = TimedPath(w, sharp.times, blend_time=4.0)
     t = np.arange(2.0, 22.0, 0.01)
     ref = smooth.reference(t)
     assert np.linalg.norm(np.diff(ref.velocity, axis=0), axis=1).max() < 0.2  # C¹ (|a| = 40√2/4 ≈ 14 m/s²)
@@ -129,19 +122,23 @@ def test_timed_path_with_and_without_blends():
     np.testing.assert_allclose(smooth.reference(12.0).acceleration, [-10.0, 10.0, 0.0])
     np.testing.assert_allclose(smooth.reference(5.0).position, sharp.reference(5.0).position)
     np.testing.assert_allclose(smooth.reference(30.0).position, [400.0, 720.0, 0.0])  # extrapolates
+    assert not TimedPath(w[:2], [0.0, 0.0]).flyable  # the planner's view of a UAV waiting: a position, no reference
+    np.testing.assert_array_equal(TimedPath(w[:2], [0.0, 0.0]).position_at(1.0), w[1])
     with pytest.raises(ValueError, match="strictly increasing"):
-        TimedPath([0.0, 0.0], w[:2])
+        TimedPath(w[:2], [0.0, 0.0]).reference(0.0)
+    with pytest.raises(ValueError, match="non-decreasing"):
+        TimedPath(w[:2], [1.0, 0.0])
 
 
 def test_path_formation_time_varying_offsets_and_replan_continuity():
-    paths = [TimedPath.from_speed([[0, y, 0], [4000, y / 2, 0]], 40.0) for y in (0.0, 2000.0, -2000.0)]
+    paths = [TimedPath.from_waypoints([[0, y, 0], [4000, y / 2, 0]], 40.0) for y in (0.0, 2000.0, -2000.0)]
     pf = PathFormation(paths)
     r0, r1 = pf.reference(0.0), pf.reference(50.0)
     assert r0.position.shape == (3, 3) and pf.reference(np.array([0.0, 1.0])).position.shape == (2, 3, 3)
     offset = lambda ref: ref.position[1] - ref.position[0]  # noqa: E731
     assert offset(r0)[1] > offset(r1)[1]  # the formation contracts: r_10(t) varies
     before = pf.reference(30.0)
-    pf.replace_paths([TimedPath.from_speed([[0, y, 0], [9000, 3 * y, 0]], 40.0) for y in (0.0, 1.0, 2.0)], 30.0)
+    pf.replace_paths([TimedPath.from_waypoints([[0, y, 0], [9000, 3 * y, 0]], 40.0) for y in (0.0, 1.0, 2.0)], 30.0)
     np.testing.assert_allclose(pf.reference(30.0).position, before.position, atol=1e-9)
     with pytest.raises(ValueError, match="expected 3"):
         pf.replace_paths(paths[:2], 40.0)
@@ -225,7 +222,7 @@ def test_fixed_wing_per_uav_paths_time_varying_offsets():
     Bound: slot error < 1 m throughout (measured ≈ 0.15 m: blended, feasible references).
     """
     paths = [
-        TimedPath.from_speed(
+        TimedPath.from_waypoints(
             [[0, y, 1000], [12000, y, 1000], [24000, y / 2, 1100], [36000, y / 2, 1100]], 40.0, blend_time=20.0
         )
         for y in TABLE3_OFFSETS[:, 1]

@@ -168,6 +168,14 @@ def decoded_states(bag: Path) -> dict[str, list[tuple]]:
     return sequences
 
 
+def assert_golden(summary: dict, name: str) -> None:
+    """The non-wall fields of a run's summary equal those recorded before issue #23's refactor (tests/data/golden)."""
+    golden = json.loads((REPO / "tests" / "data" / "golden" / f"{name}.json").read_text())["summary"]
+    kept = {k: v for k, v in summary.items() if k not in WALL_FIELDS}
+    assert kept == golden, {k: (kept.get(k), golden.get(k)) for k in kept.keys() | golden.keys()
+                            if kept.get(k) != golden.get(k)}
+
+
 def assert_same_run(first: tuple[dict, dict], second: tuple[dict, dict]) -> None:
     (summary_a, states_a), (summary_b, states_b) = first, second
     kept_a = {k: v for k, v in summary_a.items() if k not in WALL_FIELDS}
@@ -185,6 +193,7 @@ def test_scenario1_with_loss_is_the_same_idle_loaded_capped_and_uncapped(tmp_pat
     idle = run_recorded(tmp_path, "idle", *args)
     assert idle[0]["samples"] == 401 and idle[0]["stepping"] == "lockstep" and idle[0]["control_period_s"] == 0.1
     assert idle[0]["stop_reason"] == "simulated-time timeout"
+    assert_golden(idle[0], "scenario1-short")
     assert_same_run(idle, run_recorded(tmp_path, "loaded", *args, hog=True))
     # capped, and the 9 agents in one process on /swarm/states and /swarm/commands
     capped = run_recorded(tmp_path, "capped", *args, "--rtf", "5", "--agents-per-process", "9")
@@ -200,4 +209,5 @@ def test_scenario2_with_a_replan_is_the_same_idle_and_loaded(tmp_path):
     assert idle[0]["replans"] >= 1, idle[0]
     plans_flown = {row[-1] for row in idle[1]["/uav0/state"]}
     assert {0, 1} <= plans_flown  # the replan took effect in the states
+    assert_golden(idle[0], "scenario2-short")
     assert_same_run(idle, run_recorded(tmp_path, "loaded", *args, hog=True))

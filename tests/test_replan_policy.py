@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from swarm_node.parameters import defaults
-from swarm_planner.mission import plan_swarm
-from swarm_planner.plan_jobs import (PlanResult, merged_plan, replan_inputs, takeover_inputs, with_margin)
+from swarm_planner.mission import TimedPath, plan_swarm
+from swarm_planner.plan_jobs import HeardState, PlanResult, merged_plan, replan_inputs, takeover_inputs, with_margin
 from swarm_planner.planner_parameters import PARAMETERS, options_error, parameter_error
-from swarm_planner.replan_policy import MAX_REPLAN_LEAD, MIN_REPLAN_LEAD, ReplanPolicy, Request, Sync
+from swarm_planner.replan_policy import MAX_REPLAN_LEAD, MIN_REPLAN_LEAD, Dispatch, ReplanPolicy, Request, Sync
 from world_sim.obstacles import DynamicObstacles
 from world_sim.scenario import load_scenario
 from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED, MODE_FLYING
@@ -60,7 +60,7 @@ def _planned(policy, plan=STRAIGHT, wall=0.0):
 def test_the_first_plan_waits_for_every_state_until_the_start_up_wait_ends():
     policy, _ = _policy()
     assert policy.states_needed and not policy.waiting_for_states
-    assert policy.next_job(10.0) == policy.next_job(10.0).__class__()  # nothing yet: states missing
+    assert policy.next_job(10.0) == Dispatch()  # nothing yet: states missing
     assert policy.waiting_for_states and policy.startup_deadline == 13.0
     assert policy.replan_request() == (False, "the initial plan is still being computed")
     _states(policy, 0.0, ids=IDS[:4])
@@ -85,9 +85,11 @@ def test_all_states_heard_at_t0_start_the_first_plan_at_once_and_lockstep_then_d
 
 
 def test_the_optimizer_options_of_the_algorithm_go_into_the_job():
-    policy, _ = _policy(algorithm="fovppso", fovppso_options="inertia=scaled", startup_state_wait=0.0, seed=7)
+    policy, _ = _policy(algorithm="fovppso", startup_state_wait=0.0, seed=7)
     job = policy.next_job(0.0).job
-    assert job.kwargs["options"] == {"inertia": "scaled"} and job.kwargs["seed"] == 7
+    assert job.kwargs["options"] == {"inertia": "scaled", "beta_rule": "shortfall"} and job.kwargs["seed"] == 7
+    policy, _ = _policy(algorithm="pso", pso_options="w=0.5", startup_state_wait=0.0)
+    assert policy.next_job(0.0).job.kwargs["options"] == {"w": 0.5}
 
 
 def test_lockstep_threat_checks_run_on_observation_stamps_and_announce_the_departure():
@@ -101,7 +103,7 @@ def test_lockstep_threat_checks_run_on_observation_stamps_and_announce_the_depar
     assert log == [("info", "t=2.0 s: moving obstacle threatens UAVs [2, 5] from t=40.0 s, replanning them")]
     job = policy.next_job(5.0).job
     assert (job.plan_id, job.reason, job.replanned, job.start_time, job.whole) == (1, "threat", (2, 5), 12.0, False)
-    assert job.kwargs["dynamic_obstacles"] is OBSTACLE and job.kwargs["max_iter"] == 75
+    assert job.kwargs["dynamic_obstacles"] is OBSTACLE and job.kwargs["max_iter"] == 60
     assert job.kwargs["attempts"] == 1 and job.kwargs["seed"] == 1 and len(job.kwargs["others"]) == 7
     assert policy.observation(4.0, None) == Sync(4.0, 0, (1, 12.0)) and threats.calls == [2.0]  # pending: no check
     assert policy.observation(4.0, None).stamp == 4.0  # a repeated stamp is answered again
@@ -113,7 +115,7 @@ def test_lockstep_threat_checks_run_on_observation_stamps_and_announce_the_depar
     assert policy.last_plan_wall == 2.0 and policy.threat_time == math.inf
     policy.observation(6.0, None)  # due, but within min_replan_interval of the last threat replan
     assert threats.calls == [2.0] and policy.pending is None
-    assert policy.observation(22.0, None).pending == (2, 32.0) and threats.calls == [2.0, 22.0]
+    assert policy.observation(22.0, None).pending == (2, 31.0) and threats.calls == [2.0, 22.0]  # half of 40 - 22
 
 
 def test_a_close_threat_halves_the_lead_but_never_below_the_minimum():
@@ -203,17 +205,17 @@ def test_free_stepping_checks_threats_on_the_state_stream_and_leads_by_the_measu
     policy, log = _policy(threats, stepping="free")
     assert policy.next_threat_check == 0.0 and policy.observation(1.0, OBSTACLE) is None
     _planned(policy, wall=0.0)  # last_plan_wall 2 s
-    assert policy.states_needed and threats.calls == [0.0]  # the first check came before the plan: nothing to check
+    assert policy.states_needed and threats.calls == []  # the first check came before the plan: nothing to check
     _states(policy, 1.0, wall=1.0)  # not due (next at 2 s)
     _states(policy, 10.0, wall=2.5)  # 10 simulated s in 2.5 wall s: rate 4
-    assert policy.sim_rate == pytest.approx(4.0) and threats.calls == [0.0, 10.0]
+    assert policy.sim_rate == pytest.approx(4.0) and threats.calls == [10.0]
     job = policy.next_job(2.5).job
     lead = 4.0 * 2.0 * (1 / 9 * 60 / 150) * 1.5
     assert job.reason == "threat" and job.replanned == (3,)
     assert job.start_time == pytest.approx(10.0 + max(lead, MIN_REPLAN_LEAD))
     assert job.kwargs["dynamic_obstacles"] is OBSTACLE and policy.threat_time == 500.0
     _states(policy, 20.0, wall=3.0)  # a job is out: no check
-    assert threats.calls == [0.0, 10.0]
+    assert threats.calls == [10.0]
     assert policy.replan_request() == (True, "replan queued (next plan_id 2)")
     policy.finish(PlanResult(job, plan_swarm(**{**job.kwargs}), 0.3))
     assert log[0][0] == "info"
@@ -266,7 +268,7 @@ def test_a_planner_restarted_mid_run_takes_over_every_uav_still_flying():
     start = 200.0 + max(1.0 * 1.0 * (60 / 150) * 1.5, MIN_REPLAN_LEAD)
     assert job.reason == "takeover" and job.whole and job.plan_id == 0 and job.start_time == start
     assert job.replanned == tuple(i for i in IDS if i not in (1, 4)) and len(job.kwargs["others"]) == 2
-    assert job.kwargs["max_iter"] == 75 and job.kwargs["attempts"] == 1
+    assert job.kwargs["max_iter"] == 60 and job.kwargs["attempts"] == 1
     assert np.allclose(job.kwargs["starts"][0], SCENARIO.starts[0] + [20.0 * (start - 200.0), 0.0, 0.0])
     assert log == [("info", f"UAVs already airborne: planning {list(job.replanned)} from their current states")]
     policy.finish(PlanResult(job, STRAIGHT, 4.0))
@@ -287,8 +289,8 @@ def test_replan_inputs_start_where_the_plan_puts_the_uavs_and_avoid_the_others()
     assert planning.safety.obstacle == SCENARIO.safety.obstacle + 10.0 and planning.terrain is SCENARIO.terrain
     inputs = replan_inputs(STRAIGHT, [5, 2, 99], 100.0, SCENARIO, planning, MIN_REPLAN_LEAD)
     assert inputs.replanned == [5, 2] and inputs.scenario.uav_ids.tolist() == [5, 2]
-    assert np.allclose(inputs.starts[0], STRAIGHT.uavs[5].waypoints[0] + (STRAIGHT.uavs[5].waypoints[-1] -
-                       STRAIGHT.uavs[5].waypoints[0]) * 100.0 / STRAIGHT.uavs[5].times[-1], atol=1e-6)
+    fifth = STRAIGHT.uavs[5]
+    assert np.array_equal(inputs.starts[0], TimedPath(fifth.waypoints, fifth.times).position_at(100.0))
     assert np.array_equal(inputs.scenario.goals, SCENARIO.goals[[5, 2]]) and len(inputs.others) == 7
     assert np.array_equal(inputs.initial_paths[0][0], inputs.starts[0])
     assert np.array_equal(inputs.initial_paths[0][-1], SCENARIO.goals[5])
@@ -296,8 +298,6 @@ def test_replan_inputs_start_where_the_plan_puts_the_uavs_and_avoid_the_others()
 
 
 def test_takeover_inputs_park_the_uavs_that_are_done():
-    from swarm_planner.plan_jobs import HeardState
-
     states = [HeardState(10.0, np.array(start, dtype=float), np.array([1.0, 0.0, 0.0]), MODE_FLYING)
               for start in SCENARIO.starts]
     states[0] = HeardState(12.0, states[0].position, states[0].velocity, MODE_ARRIVED)

@@ -5,12 +5,12 @@ start-up heartbeats far apart. The plan and the agents are played by this test (
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
 
 import pytest
 from conftest import REPO
 from process_tools import die_with_parent
+from run_processes import command, describe, specs
 
 pytestmark = pytest.mark.ros
 
@@ -31,12 +31,12 @@ def test_an_awaited_late_subscriber_gets_the_states_of_t0(tmp_path):
         return round(seconds_of(msg.header.stamp), 6)
 
     log = open(tmp_path / "world.log", "w")
-    world = subprocess.Popen(
-        [sys.executable, "-m", "world_sim.world_node", "--ros-args", "-p", f"scenario:={SCENARIO}",
-         "-p", "real_time_factor:=0.0", "-p", "wait_for_planner:=false", "-p", "end_time:=1.0",
-         "-p", "heartbeat_period:=60.0", "-p", "planning_heartbeat_period:=60.0",
-         "-p", "start_after_subscribers:=[late_listener]"],
-        cwd=REPO, stdout=log, stderr=subprocess.STDOUT, preexec_fn=die_with_parent)
+    description = describe(SCENARIO, tmp_path / "run", "--timeout", "1.0", "--set", "world_sim:wait_for_planner:=false",
+                           "--set", "world_sim:heartbeat_period:=60.0",
+                           "--set", "world_sim:planning_heartbeat_period:=60.0",
+                           "--set", "world_sim:start_after_subscribers:=[late_listener]")
+    world = subprocess.Popen(command(specs(description)["world_sim"]), cwd=REPO, stdout=log,
+                             stderr=subprocess.STDOUT, preexec_fn=die_with_parent)  # the run's world alone
     log.close()
     rclpy.init()
     executor = SingleThreadedExecutor()

@@ -35,7 +35,7 @@ def test_the_clock_waits_for_the_plan_the_awaited_nodes_and_every_agent_then_rep
     s = start_up()
     assert s.awaited == {"monitor"}  # empty names are no nodes
     assert s.awaited_now(0.0) == set()  # no plan yet: the graph is not even asked
-    assert s.poll(0.0, all_commanded=True, reached=True) == Poll(False, False, False)
+    assert s.poll(0.0, all_commanded=True, reached=True) == Poll(republish=False, begin=False, started=False)
     s.on_plan()
     assert s.awaited_now(0.0) == {"monitor"}
     poll = s.poll(0.0, all_commanded=True, reached=False)
@@ -88,7 +88,7 @@ def test_awaited_nodes_on_the_per_uav_topics_must_take_every_one_of_them():
 def test_no_wait_a_resumed_run_and_no_awaited_nodes_start_without_asking_the_graph():
     s = start_up(wait_for_agents=False)
     assert s.awaited_now(0.0) == set()
-    assert s.poll(0.0, all_commanded=False, reached=False) == Poll(False, True, True)
+    assert s.poll(0.0, all_commanded=False, reached=False) == Poll(republish=False, begin=True, started=True)
     resumed = start_up()
     resumed.on_plan()
     assert resumed.awaited_now(12.5) == set()
@@ -96,8 +96,9 @@ def test_no_wait_a_resumed_run_and_no_awaited_nodes_start_without_asking_the_gra
     nobody = start_up(awaited=[""])
     nobody.on_plan()
     assert nobody.awaited_now(0.0) == set()
-    assert nobody.poll(0.0, all_commanded=False, reached=False) == Poll(False, False, False)
-    assert nobody.poll(0.0, all_commanded=True, reached=False) == Poll(False, True, True)  # no republish
+    assert nobody.poll(0.0, all_commanded=False, reached=False) == Poll(republish=False, begin=False, started=False)
+    no_republish = Poll(republish=False, begin=True, started=True)
+    assert nobody.poll(0.0, all_commanded=True, reached=False) == no_republish
 
 
 def test_heartbeats_slow_while_planning_at_once_on_the_first_plan_then_every_heartbeat_period():
@@ -253,7 +254,8 @@ def test_the_world_is_built_from_the_parameter_values_and_takes_changes(tmp_path
     checkpoint = tmp_path / "world.npz"
     world.sim.advance(4)
     world.sim.save_checkpoint(checkpoint)
-    free = WorldSetup.build(values | {"stepping": "free", "real_time_factor": 2.0, "dynamics_model": "double_integrator",
-                                      "initial_speed": 30.0, "disturbance_seed": 5, "checkpoint": str(checkpoint)})
+    free = WorldSetup.build(values | {"stepping": "free", "real_time_factor": 2.0, "initial_speed": 30.0,
+                                      "dynamics_model": "double_integrator", "disturbance_seed": 5,
+                                      "checkpoint": str(checkpoint)})
     assert free.resumed and free.sim.time == pytest.approx(0.2) and not free.lockstep and not free.intake.lockstep
     assert free.description("double_integrator").endswith("free stepping, tick 0.02 s wall, real-time factor 2")

@@ -20,30 +20,38 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from swarm_bringup.run_metrics import TraceBuilder, formation_graph, run_metrics
+from swarm_node.parameters import Parameter
 from uav_agent.agent_core import FormationAgent, LinkSettings
+from uav_agent.agent_parameters import PARAMETERS as AGENT
 from uav_agent.consensus_cli import FormationConfig
 from world_sim.dynamics import FixedWingParams, make_model
 from world_sim.lockstep import steps_per_period
 from world_sim.scenario import Scenario
 from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED, WorldSimulation
+from world_sim.world_parameters import PARAMETERS as WORLD
+
+
+def _default(parameters: Mapping[str, Parameter], name: str) -> Any:
+    return parameters[name].default
 
 
 @dataclass(frozen=True)
 class FlightSettings:
-    """World and timing settings (the defaults of config/swarm_params.yaml)."""
+    """World and timing settings: the node defaults (world_sim.world_parameters, uav_agent.agent_parameters)."""
 
-    model: str = "fixed_wing"
-    step_size: float = 0.05  # s, integration step
-    control_period: float = 0.1  # s
-    goal_tolerance: float = 150.0  # m
-    command_timeout: float = 3.0  # s
-    climb_rate: tuple[float, float] = (-10.0, 10.0)  # m/s, the world node's climb_rate_min/max
-    status_period: float = 0.5  # s between formation samples
+    model: str = _default(WORLD, "dynamics_model")
+    step_size: float = _default(WORLD, "step_size")  # s, integration step
+    control_period: float = _default(WORLD, "control_period")  # s
+    goal_tolerance: float = _default(WORLD, "goal_tolerance")  # m
+    command_timeout: float = _default(WORLD, "command_timeout")  # s
+    climb_rate: tuple[float, float] = (_default(WORLD, "climb_rate_min"), _default(WORLD, "climb_rate_max"))  # m/s
+    status_period: float = _default(AGENT, "status_period")  # s between formation samples
     duration: float = np.inf  # s of simulated time at most
     settle_time: float = 0.0  # s, formation errors count from then on
 

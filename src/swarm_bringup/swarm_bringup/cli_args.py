@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Callable
 
 
 def _finite_number(text: str) -> float:
@@ -37,7 +38,7 @@ def speed_factor(text: str) -> float:
     return 0.0 if text == "max" else positive_float(text)
 
 
-def integer_at_least(minimum: int):
+def integer_at_least(minimum: int) -> Callable[[str], int]:
     """An integer >= minimum."""
 
     def parse(text: str) -> int:

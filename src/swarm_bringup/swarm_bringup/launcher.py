@@ -22,15 +22,19 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from swarm_bringup.discovery import DiscoveryServer
-from swarm_bringup.run_description import ProcessSpec, RunError, run_out_dir
+from swarm_bringup.run_description import ProcessSpec, RunDescription, RunError, run_out_dir
 from swarm_bringup.run_options import add_run_arguments
 from swarm_bringup.run_setup import plan_run
 from swarm_bringup.run_summary import mission_succeeded, write_summary
 from swarm_node.parameters import ParameterError
 from uav_agent.consensus_cli import ConfigError
-from world_sim.scenario import ScenarioError, load_scenario
+from world_sim.scenario import Scenario, ScenarioError, load_scenario
+
+if TYPE_CHECKING:
+    from swarm_bringup.run_monitor import RunOutcome
 
 GRACE_PERIOD = 5.0  # s a process gets to exit after SIGINT before SIGTERM, then SIGKILL
 PR_SET_PDEATHSIG = 1
@@ -127,70 +131,90 @@ def input_error(args: argparse.Namespace) -> str | None:
     return None
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run one scenario; returns the process exit code."""
-    from swarm_bringup.run_monitor import monitor_run
-
-    error = input_error(args)
-    if error:
-        print(f"swarm run: {error}", file=sys.stderr)
-        return 2
-    scenario = load_scenario(args.scenario)
-    server = None
+def describe(scenario: Scenario, args: argparse.Namespace) -> tuple[RunDescription, DiscoveryServer | None]:
+    """The run's description, after starting its Discovery Server first when --discovery-server asks for one
+    (every process of the description is then its client). RunError & co. for bad inputs."""
+    if not args.discovery_server:
+        return plan_run(scenario, args), None
+    logs = run_out_dir(scenario, args) / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    server = DiscoveryServer(logs / "discovery_server.log", {**os.environ, "ROS_DOMAIN_ID": domain_id()},
+                             die_with_parent)
     try:
-        if args.discovery_server:  # started first: every process of the description is its client
-            logs = run_out_dir(scenario, args) / "logs"
-            logs.mkdir(parents=True, exist_ok=True)
-            try:
-                server = DiscoveryServer(logs / "discovery_server.log", {**os.environ, "ROS_DOMAIN_ID": domain_id()},
-                                         die_with_parent)
-            except (FileNotFoundError, RuntimeError) as error:
-                print(f"swarm run: --discovery-server: {error}", file=sys.stderr)
-                return 1
-        description = plan_run(scenario, args, discovery_server=server.address if server else None)
-    except (RunError, ParameterError, ConfigError) as error:
-        print(f"swarm run: {error}", file=sys.stderr)
-        if server is not None:
-            server.stop()
-        return 2
-    os.environ.update(description.env)  # the monitor in this process, too
-    env = {**os.environ, "ROS_DOMAIN_ID": domain_id()}
+        return plan_run(scenario, args, discovery_server=server.address), server
+    except BaseException:
+        server.stop()
+        raise
+
+
+def announce(description: RunDescription, env: dict[str, str], foxglove: int | None) -> str:
+    """Print what runs where and how to watch it; returns the discovery kind for summary.json."""
     via_server = "ROS_DISCOVERY_SERVER" in env  # ours, or one given in the caller's environment
     discovery = (f"discovery server {env['ROS_DISCOVERY_SERVER']}" if via_server else
                  f"{env['ROS_AUTOMATIC_DISCOVERY_RANGE'].lower()} discovery")
     speed = "max" if description.real_time_factor == 0 else f"{description.real_time_factor:g}"
+    scenario = description.scenario
     print(f"swarm run: scenario {scenario.name} ({scenario.n_uavs} UAVs) on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']} "
           f"({discovery}), {description.stepping} stepping, real-time factor {speed}")
-    print(f"swarm run: {watch_hint(env, args.foxglove)}")
+    print(f"swarm run: {watch_hint(env, foxglove)}")
+    return "server" if via_server else env["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower()
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run one scenario; returns the process exit code."""
+    error = input_error(args)
+    if error:
+        print(f"swarm run: {error}", file=sys.stderr)
+        return 2
+    try:
+        description, server = describe(load_scenario(args.scenario), args)
+    except (RunError, ParameterError, ConfigError) as refusal:
+        print(f"swarm run: {refusal}", file=sys.stderr)
+        return 2
+    except (FileNotFoundError, RuntimeError) as failure:
+        print(f"swarm run: --discovery-server: {failure}", file=sys.stderr)
+        return 1
+    os.environ.update(description.env)  # the monitor in this process, too
+    env = {**os.environ, "ROS_DOMAIN_ID": domain_id()}
+    discovery = announce(description, env, args.foxglove)
+    began = time.monotonic()
+    outcome, codes, signalled = fly(description, env, server)
+    summary = outcome.summary
+    summary.update({"ros_domain_id": env["ROS_DOMAIN_ID"], "discovery": discovery, "process_exit_codes": codes,
+                    "launcher_wall_time_s": time.monotonic() - began})
+    write_summary(summary, Path(description.monitor.parameters["summary"]))
+    for child in outcome.crashed:
+        print(f"swarm run: process {child.name} exited early (code {child.process.returncode}); "
+              f"log {child.log_path}:\n{log_tail(child.log_path)}", file=sys.stderr)
+    if signalled:
+        return 130
+    return 0 if mission_succeeded(summary) and not outcome.crashed else 1
+
+
+def fly(description: RunDescription, env: dict[str, str],
+        server: DiscoveryServer | None) -> tuple[RunOutcome, dict[str, int | None], bool]:
+    """Start every process of the description, follow the run with the monitor in this process, stop them all
+    (also on SIGINT/SIGTERM, which end the run); (outcome, exit codes, whether a signal ended it)."""
+    from swarm_bringup.run_monitor import monitor_run
+
     processes = SwarmProcesses(description.out / "logs", env)
-    interrupted = {"signal": None}
+    interrupted: dict[str, int | None] = {"signal": None}
 
     def on_signal(signum: int, _frame: object) -> None:
         interrupted["signal"] = signum
 
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-    began = time.monotonic()
     try:
         for spec in description.processes:
             processes.start(spec)
         outcome = monitor_run(description.monitor.parameters, processes, interrupted=interrupted)
     finally:
-        codes = processes.stop(description.stop_groups())
+        codes: dict[str, int | None] = dict(processes.stop(description.stop_groups()))
         if server is not None:
             codes["discovery_server"] = server.stop()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    summary = outcome.summary
-    summary.update({"ros_domain_id": env["ROS_DOMAIN_ID"],
-                    "discovery": "server" if via_server else env["ROS_AUTOMATIC_DISCOVERY_RANGE"].lower(),
-                    "process_exit_codes": codes, "launcher_wall_time_s": time.monotonic() - began})
-    write_summary(summary, Path(description.monitor.parameters["summary"]))
-    for child in outcome.crashed:
-        print(f"swarm run: process {child.name} exited early (code {child.process.returncode}); "
-              f"log {child.log_path}:\n{log_tail(child.log_path)}", file=sys.stderr)
-    if interrupted["signal"] is not None:
-        return 130
-    return 0 if mission_succeeded(summary) and not outcome.crashed else 1
+    return outcome, codes, interrupted["signal"] is not None
 
 
 def domain_id() -> str:

@@ -250,4 +250,6 @@ def lockstep_period(params: Path) -> float:
 
     document = yaml.safe_load(Path(params).read_text()) or {}
     value = document.get("world_sim", {}).get("ros__parameters", {}).get("control_period")
-    return float(PARAMETERS["control_period"].default if value is None else value)
+    default = PARAMETERS["control_period"].default
+    assert isinstance(default, float)
+    return float(default if value is None else value)

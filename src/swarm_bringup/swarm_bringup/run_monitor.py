@@ -178,10 +178,9 @@ def monitor_run(parameters: dict[str, Any], processes, interrupted: dict) -> Run
 def main(args: list[str] | None = None) -> None:
     """``ros2 run swarm_bringup run_monitor --ros-args -p scenario:=...``: follow one run and write its summary.
 
-    Exit 0 when every UAV reached its goal without collision or the monitor was stopped (Ctrl-C,
-    ``ros2 launch`` shutting down), else 1.
+    Exit 0 once the summary is written, whatever the mission's outcome (summary.json and the log's
+    table say it; under ``ros2 launch`` a failed mission is no crashed process); 2 on bad parameters.
     """
-    code = 0
     with lifecycle.node_process() as stopping:
         lifecycle.init(args)
         lifecycle.yield_to_control_loop()
@@ -196,13 +195,13 @@ def main(args: list[str] | None = None) -> None:
         try:
             outcome = follow_run(node, executor, stopping)
             write_summary(outcome.summary, Path(node.settings["summary"]))
-            code = 0 if outcome.reason == "interrupted" or mission_succeeded(outcome.summary) else 1
+            if not mission_succeeded(outcome.summary):
+                node.get_logger().warn(f"the mission did not succeed ({outcome.reason}); summary written")
         finally:
             lifecycle.bound_teardown()
             executor.shutdown()
             node.destroy_node()
             rclpy.try_shutdown()
-    sys.exit(code)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterValueException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
 
@@ -58,9 +58,10 @@ def declare(node: Node, specs: Mapping[str, Parameter],
             node.declare_parameter(spec.name, _ros_default(spec), descriptor(spec))
         except InvalidParameterValueException as error:  # outside the ROS range: the middleware's check
             errors.append(f"parameter {spec.name}: must be {spec.constraint()} ({error})")
+    if errors:  # (a parameter refused at declaration is not declared: nothing more to read)
+        raise ParameterError(f"{node.get_name()}: " + "; ".join(errors))
     values = {name: _value(node, spec) for name, spec in specs.items()}
-    errors += [error for name, value in values.items() if name in specs
-               for error in [parameter_error(specs[name], value)] if error]
+    errors += [error for name, value in values.items() for error in [parameter_error(specs[name], value)] if error]
     if not errors and cross_check is not None:
         errors += [reason for reason in [cross_check(values)] if reason]
     if errors:
@@ -79,7 +80,10 @@ def declare(node: Node, specs: Mapping[str, Parameter],
 
 
 def _value(node: Node, spec: Parameter) -> Any:
-    value = node.get_parameter(spec.name).value
+    try:
+        value = node.get_parameter(spec.name).value
+    except ParameterUninitializedException:  # an empty-list default: declared as a typed, unset array
+        return []
     if spec.kind is list:
         return [] if value is None else list(value)
     return value

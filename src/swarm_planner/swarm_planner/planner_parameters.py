@@ -4,25 +4,33 @@ sets the values a run of the swarm uses), and the rule on the optimizer option s
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 from swarm_node.parameters import Parameter, table
 from swarm_node.parameters import parameter_error as spec_error
-from swarm_planner.mission import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, DEFAULT_WAYPOINTS, PLANNERS
+from swarm_planner.mission import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, PLANNERS
 from swarm_planner.optim import METHODS, parse_options
 
 STEPPING = ("lockstep", "free")
 
-_POSITIVE = {"minimum": 0.0, "open_minimum": True}  # "> 0"
+# The planner's FO-VPPSO reads Eq. (46) literally, V·β·a(t), and Eq. (45) by its prose: the reference-code
+# power form |V|^(β·a) drifts by up to 1 per component, as wide as the box of the waypoint offsets, and its
+# scenario-2 replans came late and unsafe (README, Table 6).
+OPTIONS = {"fovppso": "inertia=scaled,beta_rule=shortfall"}
+# The node plans with 4 free waypoints per path (every run and the recorded goldens fly with 4); the offline
+# campaigns' mission.DEFAULT_WAYPOINTS is 3. One planning budget for both is issue #24's.
+NODE_WAYPOINTS = 4
+
+_POSITIVE: dict[str, Any] = {"minimum": 0.0, "open_minimum": True}  # "> 0"
 
 PARAMETERS = table((
     Parameter("scenario", "", "Path of the scenario YAML", read_only=True),
     Parameter("algorithm", "fovppso", f"Planner: one of {', '.join(PLANNERS)}", choices=PLANNERS),
     Parameter("seed", 0, "Seed of the optimizer (>= 0)", minimum=0),
-    Parameter("n_waypoints", DEFAULT_WAYPOINTS, "Free waypoints per path (>= 1)", minimum=1),
+    Parameter("n_waypoints", NODE_WAYPOINTS, "Free waypoints per path (>= 1)", minimum=1),
     Parameter("n_particles", DEFAULT_PARTICLES, "Particles per UAV (>= 2)", minimum=2),
     Parameter("max_iterations", DEFAULT_ITERATIONS, "Optimizer iterations per UAV (>= 1)", minimum=1),
-    Parameter("replan_iterations", DEFAULT_ITERATIONS // 2, "Optimizer iterations per UAV when replanning (>= 1)",
-              minimum=1),
+    Parameter("replan_iterations", 60, "Optimizer iterations per UAV when replanning (>= 1)", minimum=1),
     Parameter("attempts", 3, "Optimizer runs per UAV at most, until its path is feasible (>= 1)", minimum=1),
     Parameter("replan_attempts", 1, "Optimizer runs per UAV at most when replanning (>= 1): a late plan is worse "
               "than a slightly worse one", minimum=1),
@@ -41,8 +49,8 @@ PARAMETERS = table((
     Parameter("startup_state_wait", 3.0, "Wall seconds to wait for UAV states at start-up, to detect a mid-run "
               "restart (>= 0)", minimum=0.0, read_only=True),
     Parameter("progress_stride", 5, "Publish planner progress every N iterations (>= 1)", minimum=1),
-    *(Parameter(f"{method}_options", "", f"Settings of the {method} optimizer as key=value,... (swarm_planner.optim)")
-      for method in METHODS),
+    *(Parameter(f"{method}_options", OPTIONS.get(method, ""), f"Settings of the {method} optimizer as key=value,... "
+                "(swarm_planner.optim; empty: its defaults)") for method in METHODS),
 ))
 
 

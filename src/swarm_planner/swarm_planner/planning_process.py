@@ -47,12 +47,15 @@ class PlanningProcess:
         """``plan_swarm(**kwargs)`` in the child; ``progress(uav_id, info, cost)`` on every ``stride``-th
         iteration of each UAV (and its last). RuntimeError if the plan failed (with the child's
         traceback) or the child is gone."""
+        requests, replies = self._process.stdin, self._process.stdout
+        assert requests is not None and replies is not None  # (both are pipes: Popen(stdin=PIPE, stdout=PIPE))
         try:
-            pickle.dump((kwargs, stride if progress is not None else 0), self._process.stdin)
-            self._process.stdin.flush()
+            pickle.dump((kwargs, stride if progress is not None else 0), requests)
+            requests.flush()
             while True:
-                kind, payload = pickle.load(self._process.stdout)
+                kind, payload = pickle.load(replies)
                 if kind == "progress":
+                    assert progress is not None  # (the child sends progress only when stride > 0)
                     progress(*payload)
                 elif kind == "plan":
                     return payload
@@ -73,7 +76,8 @@ class PlanningProcess:
             self._process.wait(timeout)
         for pipe in (self._process.stdin, self._process.stdout):
             try:
-                pipe.close()
+                if pipe is not None:
+                    pipe.close()
             except OSError:  # a request still buffered for a dead child
                 pass
 
@@ -89,6 +93,7 @@ def serve(requests: BinaryIO, replies: BinaryIO) -> None:
             kwargs, stride = pickle.load(requests)
         except EOFError:  # the node closed the pipe or is gone
             return
+        reply: tuple[str, Any]
         try:
             reply = ("plan", _plan(kwargs, stride, replies, parent))
         except Exception:  # reported to the node, which logs it and keeps its current plan
@@ -102,7 +107,7 @@ def _plan(kwargs: dict[str, Any], stride: int, replies: BinaryIO, parent: int) -
 
     iterations = kwargs["max_iter"]
 
-    def forward(uav_id: int, info, cost) -> None:
+    def forward(uav_id: int, info: Any, cost: Any) -> None:
         if os.getppid() != parent:
             os._exit(0)
         if info.iteration % stride == 0 or info.iteration == iterations:

@@ -234,7 +234,8 @@ class ReplanPolicy:
     # decisions
     def _merged(self) -> Request:
         subsets = [request.uav_ids for request in self.requests]
-        uav_ids = None if any(ids is None for ids in subsets) else tuple(sorted({i for ids in subsets for i in ids}))
+        uav_ids = None if any(ids is None for ids in subsets) else tuple(
+            sorted({i for ids in subsets if ids is not None for i in ids}))
         last = self.requests[-1]
         self.requests = []
         return Request(last.reason, uav_ids, last.departure, last.obstacles)
@@ -292,32 +293,36 @@ class ReplanPolicy:
 
     def _job(self, request: Request) -> PlanJob | None:
         """The plan serving ``request`` (None: skipped, logged): the first plan, a takeover or a replan."""
-        reason, previous = request.reason, self.current_plan
+        if self.current_plan is not None:
+            return self._replan(request, self.current_plan)
+        if self._airborne():
+            return self._takeover(request)
         inputs = PlanInputs(self.planning_scenario, self.scenario.starts, [], list(self.ids))
-        start_time = 0.0
-        if previous is None and self._airborne():
-            start_time = self._replan_start(self.ids)
-            if start_time is None:
-                self.log("warn", "restarted mid-run but the UAV states are inconsistent; not planning")
-                return None
-            inputs = takeover_inputs([self.states[i] for i in self.ids], start_time, self.scenario,
-                                     self.planning_scenario)
-            reason = "takeover"
-            self.log("info", f"UAVs already airborne: planning {inputs.replanned} from their current states")
-        elif previous is not None:
-            replanned = list(self.ids) if request.uav_ids is None else list(request.uav_ids)
-            start_time = request.departure if request.departure is not None else self._replan_start(replanned)
-            if start_time is None:
-                self.log("warn", f"replan ({reason}) skipped: no recent state of every UAV")
-                return None
-            inputs = replan_inputs(previous, replanned, start_time, self.scenario, self.planning_scenario,
-                                   MIN_REPLAN_LEAD)
-            if inputs is None:
-                self.log("info", f"replan ({reason}) skipped: every UAV concerned is (almost) at its goal")
-                return None
-            self.plan_id += 1
-        return self._plan_job(reason, inputs, start_time, previous is not None or reason == "takeover",
-                              request.obstacles, whole=previous is None)
+        return self._plan_job(request.reason, inputs, 0.0, False, request.obstacles, whole=True)
+
+    def _takeover(self, request: Request) -> PlanJob | None:
+        start_time = self._replan_start(self.ids)
+        if start_time is None:
+            self.log("warn", "restarted mid-run but the UAV states are inconsistent; not planning")
+            return None
+        inputs = takeover_inputs([self.states[i] for i in self.ids], start_time, self.scenario,
+                                 self.planning_scenario)
+        self.log("info", f"UAVs already airborne: planning {inputs.replanned} from their current states")
+        return self._plan_job("takeover", inputs, start_time, True, request.obstacles, whole=True)
+
+    def _replan(self, request: Request, previous: SwarmPlan) -> PlanJob | None:
+        replanned = list(self.ids) if request.uav_ids is None else list(request.uav_ids)
+        start_time = request.departure if request.departure is not None else self._replan_start(replanned)
+        if start_time is None:
+            self.log("warn", f"replan ({request.reason}) skipped: no recent state of every UAV")
+            return None
+        inputs = replan_inputs(previous, replanned, start_time, self.scenario, self.planning_scenario,
+                               MIN_REPLAN_LEAD)
+        if inputs is None:
+            self.log("info", f"replan ({request.reason}) skipped: every UAV concerned is (almost) at its goal")
+            return None
+        self.plan_id += 1
+        return self._plan_job(request.reason, inputs, start_time, True, request.obstacles, whole=False)
 
     def _plan_job(self, reason: str, inputs: PlanInputs, start_time: float, replanning: bool,
                   obstacles: DynamicObstacles | None, whole: bool) -> PlanJob:

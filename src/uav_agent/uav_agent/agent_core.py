@@ -30,6 +30,7 @@ import math
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -136,12 +137,13 @@ class FormationAgent:
         self.neighbour_ids = [int(n) for n in config.graph.neighbours(uav_id)] if not self.is_leader else []
         self.weights = {n: float(config.graph.adjacency[uav_id, n]) for n in self.neighbour_ids}
         self.follows_leader = config.reference == "leader" and not self.is_leader
-        self.input_ids = self.neighbour_ids + ([config.leader] if self.follows_leader
-                                               and config.leader not in self.neighbour_ids else [])
+        leader = config.leader
+        self.input_ids: list[int] = self.neighbour_ids + (
+            [leader] if self.follows_leader and leader is not None and leader not in self.neighbour_ids else [])
         self.histories = NeighbourHistories(self.input_ids, capacity=256,
                                             max_extrapolation=link.max_extrapolation)
         self.own_history = StateHistory(capacity=256)
-        self.pending: list[tuple[float, int, float, NDArray, NDArray]] = []
+        self.pending: list[tuple[float, int, float, NDArray, NDArray, int]] = []  # (release, sender, stamp, x, v, mode)
         self.last_heard: dict[int, float] = {}
         self.neighbour_modes: dict[int, int] = {}
         self.dropped: Counter[str] = Counter()
@@ -170,7 +172,7 @@ class FormationAgent:
                  for uav, path in paths.items()}
         if any(path is None for path in timed.values()) or self.uav_id not in timed:
             return False
-        self.plan_paths, self.plan_id = timed, plan_id
+        self.plan_paths, self.plan_id = cast(dict[int, TimedPath], timed), plan_id
         return True
 
     def set_own_path(self, times: NDArray, waypoints: NDArray, now: float) -> bool:
@@ -187,6 +189,12 @@ class FormationAgent:
             path = path.reanchored(now, self.position)
         self.own_path = path
         return True
+
+    def fly_plan(self, plan_id: int, paths: Mapping[int, tuple[NDArray, NDArray] | TimedPath],
+                 own: tuple[NDArray, NDArray] | None, now: float) -> bool:
+        """Fly swarm plan ``plan_id`` from ``now``: ``paths`` the references (:meth:`set_plan`), ``own`` this
+        UAV's (times, waypoints) (:meth:`set_own_path`); False if it has no path for this UAV or a malformed one."""
+        return own is not None and self.set_plan(plan_id, paths) and self.set_own_path(*own, now)
 
     def on_own_state(self, stamp: float, position: NDArray, velocity: NDArray) -> bool:
         """Own state from the world; False (and counted) if malformed."""
@@ -236,22 +244,23 @@ class FormationAgent:
 
     def command(self, now: float) -> AgentCommand | None:
         """Acceleration command at sim time ``now`` (None until a path and an own state exist)."""
-        if not self.ready:
+        path, position, velocity = self.own_path, self.position, self.velocity
+        if path is None or position is None or velocity is None:
             return None
         self._release(now)
-        path = self.own_path
         slot = path.reference(min(now, path.arrival_time))
         delayed = now - self.link.tau
-        own = self.own_history.query(delayed) or (self.position, self.velocity)
+        own = self.own_history.query(delayed) or (position, velocity)
         fresh = [n for n in self.input_ids
                  if now - self.last_heard.get(n, -math.inf) <= self.link.neighbour_timeout
                  and self.neighbour_modes.get(n) == MODE_FLYING
                  and n in self.plan_paths and delayed < self.plan_paths[n].arrival_time]
         reference, leader_heard = slot, False
-        if self.follows_leader and self.config.leader in fresh:
-            sample = self.histories[self.config.leader].query(delayed)
+        leader = self.config.leader
+        if self.follows_leader and leader is not None and leader in fresh:
+            sample = self.histories[leader].query(delayed)
             if sample is not None:
-                reference, leader_heard = leader_corrected(slot, self.plan_paths[self.config.leader].reference(delayed),
+                reference, leader_heard = leader_corrected(slot, self.plan_paths[leader].reference(delayed),
                                                            sample[0], sample[1]), True
         fresh = [n for n in fresh if n in self.weights]
         heard, positions, velocities, weights, offsets, rates = [], [], [], [], [], []
@@ -271,11 +280,11 @@ class FormationAgent:
         k = len(heard)
         neighbour_velocities = np.array(velocities, float).reshape(k, 3)
         accel = agent_formation_accel(
-            self.position, self.velocity, reference, own[0], own[1],
+            position, velocity, reference, own[0], own[1],
             np.array(positions, float).reshape(k, 3), neighbour_velocities, np.array(weights, float),
             np.array(offsets, float).reshape(k, 3), np.array(rates, float).reshape(k, 3),
             self.config.formation_gains)
         disagreement = float(np.linalg.norm(neighbour_velocities - own[1], axis=1).mean()) if k else math.nan
-        deviation = self.position - np.asarray(slot.position, float)
+        deviation = position - np.asarray(slot.position, float)
         return AgentCommand(np.asarray(accel, float), math.sqrt(deviation @ deviation), deviation, leader_heard,
                             disagreement, tuple(heard))

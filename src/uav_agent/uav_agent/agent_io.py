@@ -4,8 +4,8 @@ StateSample is one UAV state as the agent uses it (from a swarm_msgs/UavState, a
 swarm_msgs/SwarmState row or a nav_msgs/Odometry). StateRouter subscribes once per process to the
 states its agents listen to, PlanStore to the swarm plan; CommandBatch sends a process's commands
 and formation statuses of one state stamp as one message each, when uav_agent.batch_completion
-says so (see agent_node's module docstring for when they are used). ``formation_status``,
-``accel_command`` and ``velocity_setpoint`` build the agent's output messages.
+says so (see agent_node's module docstring for when they are used). AgentOutputs publishes one
+agent's answers; ``formation_status``, ``accel_command`` and ``velocity_setpoint`` build them.
 """
 
 from __future__ import annotations
@@ -13,18 +13,20 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 
 import swarm_topics as topics
 from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmCommand, SwarmPlan, SwarmState, UavState
 from swarm_topics.swarm_states import unpack_swarm_state
 from uav_agent.agent_core import AgentCommand, timed_plan
-from uav_agent.batch_completion import Batch, BatchCompletion
+from uav_agent.batch_completion import Acceleration, Batch, BatchCompletion
 from uav_agent.frames import body_to_world
 from world_sim.messages import nanoseconds_of, seconds_of
 from world_sim.timed_path import TimedPath
@@ -88,8 +90,8 @@ class StateRouter:
         if uav_id not in self.handlers:
             self.handlers[uav_id] = []
             if not batched:
-                node.create_subscription(UavState, topics.uav_state(uav_id),
-                                         lambda msg, uav_id=uav_id: self._dispatch(uav_id, msg), topics.CONTROL_QOS)
+                node.create_subscription(UavState, topics.uav_state(uav_id), partial(self._dispatch, uav_id),
+                                         topics.CONTROL_QOS)
         self.handlers[uav_id].append(handler)
 
     def _dispatch(self, uav_id: int, msg: UavState) -> None:
@@ -102,8 +104,9 @@ class StateRouter:
             states = unpack_swarm_state(msg)
         except ValueError as error:
             self.malformed += 1
-            self.batched_node.get_logger().warn(f"dropped a swarm state ({error}; {self.malformed} so far)",
-                                                throttle_duration_sec=5.0)
+            if self.batched_node is not None:
+                self.batched_node.get_logger().warn(f"dropped a swarm state ({error}; {self.malformed} so far)",
+                                                    throttle_duration_sec=5.0)
             return
         for row, uav_id in enumerate(states.uav_ids.tolist()):
             handlers = self.handlers.get(uav_id)
@@ -161,7 +164,8 @@ class CommandBatch:
 
     def __init__(self) -> None:
         self.completion: BatchCompletion[Time, FormationStatus] = BatchCompletion()
-        self.command_pub = self.status_pub = None
+        self.command_pub: Publisher | None = None  # created by the first member's node
+        self.status_pub: Publisher | None = None
 
     def join(self, node: Node, uav_id: int) -> None:
         """``uav_id``'s agent answers through this batch (the first member's node publishes)."""
@@ -171,20 +175,20 @@ class CommandBatch:
                                                     topics.STATUS_QOS)
         self.completion.join(uav_id)
 
-    def answer(self, uav_id: int, stamp: Time, acceleration: tuple[float, float, float] | None,
-               status: FormationStatus | None, wall: float) -> None:
+    def answer(self, uav_id: int, stamp: Time, acceleration: Acceleration | None,
+               status: FormationStatus | None = None, *, wall: float) -> None:
         """``uav_id`` answered the state of ``stamp`` at wall time ``wall`` (a repeated stamp: the world asks again)."""
         for batch in self.completion.answer(uav_id, nanoseconds_of(stamp), stamp, acceleration, status, wall):
             self._send(batch)
 
-    def flush_stale(self, timeout: float, wall: float) -> None:
+    def flush_stale(self, timeout: float, *, wall: float) -> None:
         """Send a batch that waited ``timeout`` wall s for its missing members as it is."""
         batch = self.completion.stale(timeout, wall)
         if batch is not None:
             self._send(batch)
 
     def _send(self, batch: Batch[Time, FormationStatus]) -> None:
-        if batch.commands:
+        if batch.commands and self.command_pub is not None:
             msg = SwarmCommand(uav_ids=list(batch.commands))
             msg.header.stamp = batch.stamp
             msg.header.frame_id = "world"
@@ -197,7 +201,53 @@ class CommandBatch:
         """Publish formation statuses now (a holding agent's, outside any answer)."""
         msg = FormationStatusArray(statuses=statuses)
         msg.header.stamp = statuses[0].header.stamp
-        self.status_pub.publish(msg)
+        if self.status_pub is not None:
+            self.status_pub.publish(msg)
+
+
+class AgentOutputs:
+    """One agent's publications: its command (on /uavN/cmd_accel or through the process's CommandBatch), the
+    velocity setpoint (/uavN/cmd_vel, with ``velocity_setpoint``) and its formation status."""
+
+    def __init__(self, node: Node, uav_id: int, batch: CommandBatch | None, velocity_setpoint: bool,
+                 frame: str) -> None:
+        self.uav_id, self.batch, self.frame = uav_id, batch, frame
+        if batch is not None:
+            batch.join(node, uav_id)
+        self.command_pub = None if batch is not None else node.create_publisher(
+            AccelStamped, topics.uav_command(uav_id), topics.CONTROL_QOS)
+        self.status_pub = node.create_publisher(FormationStatus, topics.uav_formation_status(uav_id), topics.STATUS_QOS)
+        self.velocity_pub = node.create_publisher(TwistStamped, topics.uav_velocity_command(uav_id),
+                                                  topics.CONTROL_QOS) if velocity_setpoint else None
+
+    def command(self, stamp: Time, acceleration: Acceleration, velocity: np.ndarray, horizon: float, wall: float,
+                status: FormationStatus | None = None) -> None:
+        """The command answering the state of ``stamp`` and the velocity setpoint v + a * ``horizon`` from that
+        state's velocity; a batch takes the status due with it."""
+        if self.batch is not None:
+            self.batch.answer(self.uav_id, stamp, acceleration, status, wall=wall)
+        elif self.command_pub is not None:
+            self.command_pub.publish(accel_command(stamp, acceleration, self.frame))
+        if self.velocity_pub is not None:
+            self.velocity_pub.publish(velocity_setpoint(stamp, velocity, acceleration, horizon, self.frame))
+
+    def no_command(self, stamp: Time, status: FormationStatus | None, wall: float) -> None:
+        """The state of ``stamp`` answered without a command (arrived, no plan yet): a batch counts the answer."""
+        if self.batch is not None:
+            self.batch.answer(self.uav_id, stamp, None, status, wall=wall)
+
+    def status(self, status: FormationStatus, holding: bool = False) -> None:
+        """On /uavN/formation_status (batched: only while someone subscribes, the batch sends it with the answer;
+        a holding agent's status goes out in the batch's status message at once)."""
+        if holding and self.batch is not None:
+            self.batch.send_statuses([status])
+        if self.batch is None or self.status_pub.get_subscription_count():
+            self.status_pub.publish(status)
+
+    def flush_stale(self, timeout: float, wall: float) -> None:
+        """A batch that waited ``timeout`` wall s for its missing members goes out as it is."""
+        if self.batch is not None:
+            self.batch.flush_stale(timeout, wall=wall)
 
 
 def formation_status(uav_id: int, stamp: Time, command: AgentCommand | None, mode: int, dropped: Counter[str],
@@ -220,7 +270,7 @@ def formation_status(uav_id: int, stamp: Time, command: AgentCommand | None, mod
     return status
 
 
-def accel_command(stamp: Time, acceleration: tuple[float, float, float], frame: str) -> AccelStamped:
+def accel_command(stamp: Time, acceleration: Acceleration, frame: str) -> AccelStamped:
     """The commanded acceleration answering the state of ``stamp`` (/uavN/cmd_accel)."""
     out = AccelStamped()
     out.header.stamp = stamp
@@ -229,7 +279,7 @@ def accel_command(stamp: Time, acceleration: tuple[float, float, float], frame: 
     return out
 
 
-def velocity_setpoint(stamp: Time, velocity: np.ndarray, acceleration: tuple[float, float, float], horizon: float,
+def velocity_setpoint(stamp: Time, velocity: np.ndarray, acceleration: Acceleration, horizon: float,
                       frame: str) -> TwistStamped:
     """The velocity setpoint v + a * horizon in the world frame (/uavN/cmd_vel)."""
     setpoint = TwistStamped()

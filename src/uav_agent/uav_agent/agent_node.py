@@ -36,7 +36,6 @@ from functools import partial
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import AccelStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -50,11 +49,13 @@ from uav_agent import agent_io
 from uav_agent.agent_core import AgentCommand, FormationAgent, LinkSettings
 from uav_agent.agent_io import CommandBatch, PlanStore, StateRouter, StateSample
 from uav_agent.agent_parameters import PARAMETERS, delay_error, link_values, parse_group
+from uav_agent.batch_completion import Acceleration
 from uav_agent.formation_config import load_config
 from uav_agent.input_sync import InputSync, OwnState
 from world_sim.messages import nanoseconds_of, seconds_of
 
 WATCHDOG_PERIOD = 0.1  # wall s between checks of the sync timeout, stale batches and a silent world
+LastCommand = tuple[Time, Acceleration, np.ndarray]  # stamp, acceleration, own velocity (for the setpoint)
 _wall = time.monotonic  # the node's one reading of the wall clock (s), passed into InputSync and the batch
 
 
@@ -65,8 +66,7 @@ class AgentNode(Node):
                  batch: CommandBatch | None = None, plan_store: PlanStore | None = None) -> None:
         namespace = topics.uav_namespace(uav_id) if uav_id is not None else None
         overrides = [Parameter("uav_id", value=uav_id)] if uav_id is not None else []
-        super().__init__("agent", **({"namespace": namespace} if namespace else {}),
-                         parameter_overrides=overrides)
+        super().__init__("agent", namespace=namespace, parameter_overrides=overrides)
         values = declare(self, PARAMETERS, cross_check=delay_error)
         self.uav_id, self.world_frame = int(values["uav_id"]), str(values["world_frame"])
         self.config = load_config(values["formation_config"])
@@ -75,21 +75,15 @@ class AgentNode(Node):
         self.plan_store = plan_store or PlanStore()
         self.plans = self.plan_store.plans  # {plan id: {uav id: (times, waypoints)}}, shared by the process
         self.applied_plan: int | None = None
-        self.sync: InputSync[StateSample, tuple] = InputSync(  # last command: (stamp, acceleration, velocity)
+        self.sync: InputSync[StateSample, LastCommand] = InputSync(
             tuple(self.agent.input_ids), plan_known=lambda plan_id: plan_id in self.plans)
         self._apply_settings(values)
         self.add_post_set_parameters_callback(lambda _params: self._apply_settings(
             {name: self.get_parameter(name).value for name in PARAMETERS}))
 
-        self.batch = (batch or CommandBatch()) if values["command_output"] == "swarm_commands" else None
-        if self.batch is not None:
-            self.batch.join(self, self.uav_id)
-        self.command_pub = None if self.batch else self.create_publisher(AccelStamped, topics.uav_command(self.uav_id),
-                                                                         topics.CONTROL_QOS)
-        self.status_pub = self.create_publisher(FormationStatus, topics.uav_formation_status(self.uav_id),
-                                                topics.STATUS_QOS)
-        self.velocity_pub = self.create_publisher(TwistStamped, topics.uav_velocity_command(self.uav_id),
-                                                  topics.CONTROL_QOS) if values["velocity_setpoint"] else None
+        batch = (batch or CommandBatch()) if values["command_output"] == "swarm_commands" else None
+        self.out = agent_io.AgentOutputs(self, self.uav_id, batch, bool(values["velocity_setpoint"]),
+                                         self.world_frame or "world")
         state_input = values["state_input"]
         router = (router or StateRouter()) if state_input != "odometry" else None
         for uav_id in (self.uav_id, *self.agent.input_ids):
@@ -108,16 +102,6 @@ class AgentNode(Node):
                             values["status_period"])
         self.setpoint_horizon = float(values["setpoint_horizon"])
         self.agent.link = LinkSettings(**link_values(values, self.config.tau))
-
-    def _apply_plan(self, plan_id: int, now: float) -> None:
-        """Make ``plan_id`` the plan flown from ``now`` (own path re-anchored at the current position)."""
-        paths = self.plans[plan_id]
-        self.applied_plan = plan_id
-        if self.uav_id not in paths \
-                or not self.agent.set_plan(plan_id, self.plan_store.timed(plan_id, self.agent.link.blend_time)) \
-                or not self.agent.set_own_path(*paths[self.uav_id], now):
-            self.get_logger().warn(f"rejected swarm plan {plan_id} (malformed or without UAV {self.uav_id})",
-                                   throttle_duration_sec=5.0)
 
     def _on_odometry(self, uav_id: int, handle: Callable[[StateSample], None], msg: Odometry) -> None:
         """Translate an odometry message into a state sample (dropped and counted if unusable)."""
@@ -145,8 +129,9 @@ class AgentNode(Node):
             return
         wall = _wall()
         answer = self.sync.own_state(msg, nanoseconds_of(msg.stamp), msg.plan_id, wall)
-        if answer is OwnState.REPEAT:
-            self._publish_command(*self.sync.last_command, wall)  # the world asks again (start-up heartbeat)
+        if answer is OwnState.REPEAT and self.sync.last_command is not None:
+            stamp, acceleration, velocity = self.sync.last_command  # the world asks again (start-up heartbeat)
+            self.out.command(stamp, acceleration, velocity, self.setpoint_horizon, wall)
         elif answer is OwnState.WAITING:
             self._try_command(wall)
 
@@ -163,56 +148,40 @@ class AgentNode(Node):
         if not self.agent.on_own_state(stamp, msg.position, msg.velocity):
             self.get_logger().warn("dropped a non-finite own state", throttle_duration_sec=5.0)
             return
-        if msg.plan_id >= 0 and msg.plan_id != self.applied_plan and msg.plan_id in self.plans:
-            self._apply_plan(msg.plan_id, stamp)
+        plan_id = msg.plan_id
+        if plan_id >= 0 and plan_id != self.applied_plan and plan_id in self.plans:  # the plan takes effect now
+            self.applied_plan, paths = plan_id, self.plan_store.timed(plan_id, self.agent.link.blend_time)
+            if not self.agent.fly_plan(plan_id, paths, self.plans[plan_id].get(self.uav_id), stamp):
+                self.get_logger().warn(f"rejected swarm plan {plan_id} (malformed or without UAV {self.uav_id})",
+                                       throttle_duration_sec=5.0)
         self.sync.answering()
         arrived = msg.mode in (UavState.MODE_ARRIVED, UavState.MODE_COLLIDED)
         command = None if arrived else self.agent.command(stamp)
         status = self._status(msg.stamp, command, msg.mode) \
             if self.sync.status_due(stamp, command is not None or arrived) else None
         if command is not None:
-            acceleration = tuple(map(float, command.acceleration))
+            x, y, z = map(float, command.acceleration)
+            acceleration = (x, y, z)
             self.sync.commanded(nanoseconds_of(msg.stamp), (msg.stamp, acceleration, msg.velocity))
-            self._publish_command(msg.stamp, acceleration, msg.velocity, wall, status)
-        elif self.batch is not None:
-            self.batch.answer(self.uav_id, msg.stamp, None, status, wall)
-        if status is not None:
-            self._publish_status(status)
-
-    def _publish_command(self, stamp: Time, acceleration: tuple[float, float, float], velocity: np.ndarray,
-                         wall: float, status: FormationStatus | None = None) -> None:
-        """The command answering the state of ``stamp`` (and the velocity setpoint from that state's
-        velocity); a batch takes the status due with it."""
-        frame = self.world_frame or "world"
-        if self.batch is not None:
-            self.batch.answer(self.uav_id, stamp, acceleration, status, wall)
+            self.out.command(msg.stamp, acceleration, msg.velocity, self.setpoint_horizon, wall, status)
         else:
-            self.command_pub.publish(agent_io.accel_command(stamp, acceleration, frame))
-        if self.velocity_pub is not None:
-            self.velocity_pub.publish(agent_io.velocity_setpoint(stamp, velocity, acceleration, self.setpoint_horizon,
-                                                                 frame))
+            self.out.no_command(msg.stamp, status, wall)
+        if status is not None:
+            self.out.status(status)
 
     def _status(self, stamp: Time, command: AgentCommand | None, mode: int) -> FormationStatus:
         """The formation status of an answer (or of holding)."""
         return agent_io.formation_status(self.uav_id, stamp, command, mode, self.agent.dropped, self.agent.link.tau)
 
-    def _publish_status(self, status: FormationStatus) -> None:
-        """On /uavN/formation_status (batched: only while someone subscribes; the batch sends it)."""
-        if self.batch is None or self.status_pub.get_subscription_count():
-            self.status_pub.publish(status)
-
     def _watchdog(self) -> None:
         wall = _wall()
         self._try_command(wall)  # the sync timeout
-        if self.batch is not None:
-            self.batch.flush_stale(self.sync.sync_timeout, wall)
+        self.out.flush_stale(self.sync.sync_timeout, wall)
         if self.sync.starts_holding(wall):
             self.get_logger().warn("no own state: holding (no commands) until the world is back")
             newest = self.sync.newest_own  # stamped with the newest own state (the agent's time)
-            status = self._status(newest.stamp if newest is not None else Time(), None, UavState.MODE_HOLDING)
-            if self.batch is not None:
-                self.batch.send_statuses([status])
-            self._publish_status(status)
+            self.out.status(self._status(newest.stamp if newest is not None else Time(), None, UavState.MODE_HOLDING),
+                            holding=True)
 
 
 def run(args: list[str] | None = None) -> int:
@@ -226,7 +195,7 @@ def run(args: list[str] | None = None) -> int:
                 return 0
             try:
                 shared = StateRouter(), CommandBatch(), PlanStore()  # (used only by the agents that need them)
-                nodes = [AgentNode(uav_id, *shared) for uav_id in group or [None]]
+                nodes = [AgentNode(uav_id, *shared) for uav_id in group] if group else [AgentNode(None, *shared)]
             except ValueError as error:  # a bad parameter, formation file or uav_id: the message names it
                 if stopping.is_set():
                     return 0

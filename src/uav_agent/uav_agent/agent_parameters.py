@@ -18,8 +18,6 @@ STATE_INPUTS = ("swarm", "swarm_states", "odometry")
 COMMAND_OUTPUTS = ("uav", "swarm_commands")
 FORMATION_DELAY = -1.0  # communication_delay: the formation config's consensus.tau
 
-_POSITIVE = {"minimum": 0.0, "open_minimum": True}  # "> 0"
-_NON_NEGATIVE = {"minimum": 0.0}  # ">= 0"
 _LINK = LinkSettings()
 
 LINK_FIELDS = {  # parameter -> LinkSettings field
@@ -33,12 +31,14 @@ PARAMETERS = table((
     Parameter("uav_id", 0, "UAV id (>= 0)", minimum=0, read_only=True),
     Parameter("formation_config", "", "Formation/consensus YAML (config/formation.yaml)", read_only=True),
     Parameter("seed", 0, "Seed of the loss/jitter injection", read_only=True),
-    Parameter("state_timeout", 2.0, "Hold when no own state came for this many wall seconds (> 0)", **_POSITIVE),
-    Parameter("status_period", 0.5, "Simulated seconds between formation status messages (> 0)", **_POSITIVE),
+    Parameter("state_timeout", 2.0, "Hold when no own state came for this many wall seconds (> 0)", minimum=0.0,
+              open_minimum=True),
+    Parameter("status_period", 0.5, "Simulated seconds between formation status messages (> 0)", minimum=0.0,
+              open_minimum=True),
     Parameter("wait_for_neighbours", True, "Command for a stamp only once every graph neighbour's state of that "
               "stamp arrived (reproducible lockstep runs); false: as soon as the own state is there"),
     Parameter("sync_timeout", 1.0, "Wall seconds to wait for the neighbours' states and the plan in force (> 0)",
-              **_POSITIVE),
+              minimum=0.0, open_minimum=True),
     Parameter("state_input", "swarm", "Where states come from: swarm (swarm_msgs/UavState on /uavN/state) | "
               "swarm_states (swarm_msgs/SwarmState on /swarm/states) | odometry (nav_msgs/Odometry on /uavN/odom)",
               choices=STATE_INPUTS, read_only=True),
@@ -49,24 +49,24 @@ PARAMETERS = table((
               read_only=True),
     Parameter("velocity_setpoint", False, "Also publish geometry_msgs/TwistStamped velocity setpoints on /uavN/cmd_vel",
               read_only=True),
-    Parameter("setpoint_horizon", 0.1, "Velocity setpoint = v + a * horizon, s (> 0)", **_POSITIVE),
+    Parameter("setpoint_horizon", 0.1, "Velocity setpoint = v + a * horizon, s (> 0)", minimum=0.0, open_minimum=True),
     Parameter("communication_delay", FORMATION_DELAY, "Delay tau used by the consensus protocol, s (>= 0; -1: the "
               "formation config's consensus.tau)", minimum=FORMATION_DELAY),
-    Parameter("extra_delay", _LINK.extra_delay, "Injected extra delay on neighbour links, s (>= 0)", **_NON_NEGATIVE),
+    Parameter("extra_delay", _LINK.extra_delay, "Injected extra delay on neighbour links, s (>= 0)", minimum=0.0),
     Parameter("delay_jitter", _LINK.delay_jitter, "Injected uniform jitter on neighbour links, s (>= 0)",
-              **_NON_NEGATIVE),
+              minimum=0.0),
     Parameter("loss_probability", _LINK.loss_probability, "Injected neighbour-message loss probability in [0, 1]",
               minimum=0.0, maximum=1.0),
-    Parameter("max_message_age", _LINK.max_message_age, "Drop messages older than this, s (>= 0)", **_NON_NEGATIVE),
+    Parameter("max_message_age", _LINK.max_message_age, "Drop messages older than this, s (>= 0)", minimum=0.0),
     Parameter("future_tolerance", _LINK.future_tolerance, "Drop messages stamped further ahead than this, s (>= 0)",
-              **_NON_NEGATIVE),
+              minimum=0.0),
     Parameter("neighbour_timeout", _LINK.neighbour_timeout, "Neighbour not heard for this long leaves the sum, s "
-              "(>= 0)", **_NON_NEGATIVE),
+              "(>= 0)", minimum=0.0),
     Parameter("max_extrapolation", _LINK.max_extrapolation, "Dead-reckon a neighbour's last sample at most this "
-              "long, s (>= 0; fixed at start-up: the neighbour histories are built with it)", **_NON_NEGATIVE,
+              "long, s (>= 0; fixed at start-up: the neighbour histories are built with it)", minimum=0.0,
               read_only=True),
     Parameter("blend_time", _LINK.blend_time, "Corner blending time of the reference path, s (>= 0; from the next "
-              "plan on)", **_NON_NEGATIVE),
+              "plan on)", minimum=0.0),
 ))
 
 

@@ -20,22 +20,24 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def lateral_chain(starts: NDArray[np.float64], goals: NDArray[np.float64]) -> list[tuple[int, int]]:
-    """Edges (row indices) of the chain through the starts in their lateral order."""
+def _mean_heading(starts: NDArray[np.float64], goals: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """Unit vectors (2,) of the mean start→goal heading (+x if none) and of its left."""
     heading = np.mean(goals[:, :2] - starts[:, :2], axis=0)
     norm = np.linalg.norm(heading)
     heading = heading / norm if norm > 0 else np.array([1.0, 0.0])
-    left = np.array([-heading[1], heading[0]])
+    return heading, np.array([-heading[1], heading[0]])
+
+
+def lateral_chain(starts: NDArray[np.float64], goals: NDArray[np.float64]) -> list[tuple[int, int]]:
+    """Edges (row indices) of the chain through the starts in their lateral order."""
+    _, left = _mean_heading(starts, goals)
     order = np.argsort(starts[:, :2] @ left, kind="stable")
     return [(int(a), int(b)) for a, b in pairwise(order)]
 
 
 def body_offsets(starts: NDArray[np.float64], goals: NDArray[np.float64], leader: int) -> NDArray[np.float64]:
     """(n, 3) slots: each start relative to the leader's, as (forward, left, up) along the mean heading."""
-    heading = np.mean(goals[:, :2] - starts[:, :2], axis=0)
-    norm = np.linalg.norm(heading)
-    heading = heading / norm if norm > 0 else np.array([1.0, 0.0])
-    left = np.array([-heading[1], heading[0]])
+    heading, left = _mean_heading(starts, goals)
     relative = starts - starts[leader]
     return np.column_stack([relative[:, :2] @ heading, relative[:, :2] @ left, relative[:, 2]])
 

@@ -54,7 +54,7 @@ class FormationConfig:
     simulation: SimulationConfig
 
 
-_SECTIONS = {
+_SECTIONS: dict[str, set[str] | None] = {  # None: not a section of keys
     "n_uav": None,
     "graph": None,
     "consensus": {"k1", "k2", "k3", "h", "v_s", "tau"},
@@ -70,7 +70,7 @@ def _section(data: Mapping[str, Any], name: str) -> Mapping[str, Any]:
     sec = data.get(name)
     if not isinstance(sec, Mapping):
         raise ValueError(f"{name}: required mapping is missing or not a mapping")
-    allowed = _SECTIONS[name]
+    allowed = _SECTIONS[name] or set()
     unknown = set(sec) - allowed
     if unknown:
         raise ValueError(f"{name}: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")

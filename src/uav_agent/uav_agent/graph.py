@@ -86,13 +86,13 @@ class Graph:
             w = edge[2] if len(edge) == 3 else 1.0
             if isinstance(w, bool) or not isinstance(w, int | float) or not np.isfinite(w) or w <= 0:
                 raise ValueError(f"{where}: weight must be a positive finite number, got {w!r}")
-            a[m, k] = float(w)
+            a[int(m), int(k)] = float(w)
             if not directed:
-                a[k, m] = float(w)
+                a[int(k), int(m)] = float(w)
         return cls(a, directed)
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any], n: int | None = None, key: str = "graph") -> Graph:
+    def from_dict(cls, data: Any, n: int | None = None, key: str = "graph") -> Graph:
         """Graph from ``{directed: bool, edges: [...]}`` or ``{directed: bool, adjacency: [[...]]}``."""
         if not isinstance(data, Mapping):
             raise ValueError(f"{key}: must be a mapping with 'edges' or 'adjacency'")

@@ -25,7 +25,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -165,8 +165,8 @@ class WorldSimulation:
         path = Path(path)
         partial = path.with_name(path.name + ".partial.npz")
         record = self.safety
-        wind = {} if self.wind is None else {"wind_step": self.wind.step_index, "wind_gust": self.wind.gust,
-                                             "wind_seed": self.wind.seed}
+        wind: dict[str, Any] = {} if self.wind is None else {
+            "wind_step": self.wind.step_index, "wind_gust": self.wind.gust, "wind_seed": self.wind.seed}
         np.savez(partial, **{name: getattr(self, name) for name in self._CHECKPOINT_FIELDS},
                  minima=np.array([record.min_uav_separation, record.min_terrain_clearance,
                                   record.min_obstacle_clearance]), **wind)

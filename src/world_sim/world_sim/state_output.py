@@ -27,6 +27,7 @@ class StateOutput:
 
     def __init__(self, node: Node, ids: list[int], odometry_period: float) -> None:
         self.ids = ids
+        self._id_array = np.asarray(ids)
         self.odometry_period = odometry_period
         self._next_odometry_time = 0.0
         self.swarm_pub = node.create_publisher(SwarmState, topics.SWARM_STATES, topics.CONTROL_QOS)
@@ -54,7 +55,7 @@ class StateOutput:
         swarm = SwarmState()
         swarm.header.stamp = stamp
         swarm.header.frame_id = "world"
-        pack_swarm_state(swarm, plan_id, self.ids, positions, velocities, heading, path_angle, speed, modes)
+        pack_swarm_state(swarm, plan_id, self._id_array, positions, velocities, heading, path_angle, speed, modes)
         for index, uav_id in enumerate(self.ids):
             wanted_state = self.state_pubs[index].get_subscription_count() > 0
             wanted_odometry = odometry and self.odom_pubs[index].get_subscription_count() > 0

@@ -85,6 +85,7 @@ class TimedPath:
     # ---- the planned motion
     def coordinates_at(self, times: ArrayLike) -> tuple[NDArray[np.float64], ...]:
         """x, y, z (each shaped like times) at times: at the start before departure, at the goal after arrival."""
+        times = np.asarray(times, dtype=float)
         return tuple(np.interp(times, self.times, self.waypoints[:, axis]) for axis in range(3))
 
     def position_at(self, times: ArrayLike) -> NDArray[np.float64]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import rclpy
@@ -28,6 +29,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
@@ -58,8 +60,8 @@ class WorldNode(Node):
     def __init__(self) -> None:
         super().__init__("world_sim")
         p = declare(self, PARAMETERS, cross_check)
-        world = WorldSetup.build(p)
-        self.add_post_set_parameters_callback(lambda params: world.apply({q.name: q.value for q in params}))
+        self.world = world = WorldSetup.build(p)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.scenario, self.ids, self.lockstep, self.sim = world.scenario, world.ids, world.lockstep, world.sim
         self.stepping, self.start_up, self.gate, self.intake = world.stepping, world.start_up, world.gate, world.intake
         self.checkpoint = p["checkpoint"]
@@ -77,8 +79,8 @@ class WorldNode(Node):
         self.published = lifecycle.PublishCounts()
         self.published.publish(self.scenario_pub, String(data=Path(p["scenario"]).read_text()))
         for index, uav_id in enumerate(self.ids):
-            self.create_subscription(AccelStamped, topics.uav_command(uav_id),
-                                     lambda msg, index=index: self._on_command(index, msg), topics.CONTROL_QOS)
+            self.create_subscription(AccelStamped, topics.uav_command(uav_id), partial(self._on_command, index),
+                                     topics.CONTROL_QOS)
         self.create_subscription(SwarmCommand, topics.SWARM_COMMANDS, self._on_swarm_command, topics.CONTROL_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
         self.create_subscription(PlannerSync, topics.PLANNER_SYNC, self._on_planner_sync, topics.CONTROL_QOS)
@@ -93,6 +95,10 @@ class WorldNode(Node):
         self.published.publish(self.static_marker_pub,
                                markers.static_world(self.scenario, self.get_clock().now().to_msg()))
         self.get_logger().info(world.description(p["dynamics_model"]))
+
+    def _on_parameters_set(self, parameters: list[Parameter]) -> None:
+        """Accepted sets (the table's check and cross_check passed): to the parts that use the values."""
+        self.world.apply({parameter.name: parameter.value for parameter in parameters})
 
     def _on_command(self, index: int, msg: AccelStamped) -> None:
         accel, stamp = msg.accel.linear, nanoseconds_of(msg.header.stamp)
