@@ -490,6 +490,52 @@ def test_fopso_moves_reproduce_the_draw_sequence_and_the_memory() -> None:
 # ------------------------------------------------------------------------------------------------ whole runs by hand
 
 
+def reference_pso_move(x: NDArray, v: NDArray, pb: NDArray, gb: NDArray, t: int, max_iter: int, vmax: NDArray,
+                       rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+    """PSO by hand: linearly decreasing inertia 0.9 -> 0.4, c1 = c2 = 2, clamped velocity; (x, v)."""
+    w = 0.9 - 0.5 * t / max_iter
+    r1, r2 = rng.random(x.shape), rng.random(x.shape)
+    v = np.clip(w * v + 2 * r1 * (pb - x) + 2 * r2 * (gb - x), -vmax, vmax)
+    return x + v, v
+
+
+def reference_fopso_move(x: NDArray, pb: NDArray, gb: NDArray, past: list[NDArray], alpha: float, vmax: NDArray,
+                         rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+    """FOPSO by hand: a 4-term Grünwald-Letnikov inertia over ``past`` (appended to); (x, v)."""
+    c = reference_gl(alpha, 4)
+    r1, r2 = rng.random(x.shape), rng.random(x.shape)
+    inertia = sum(c[k] * past[-1 - k] for k in range(min(4, len(past))))
+    v = np.clip(inertia + 2 * r1 * (pb - x) + 2 * r2 * (gb - x), -vmax, vmax)
+    past.append(v)
+    return x + v, v
+
+
+def reference_vppso_move(method: str, x: NDArray, v: NDArray, pb: NDArray, gb: NDArray, beta: NDArray, t: int,
+                         max_iter: int, vmax: NDArray, update_probability: float,
+                         rng: np.random.Generator) -> tuple[NDArray, NDArray]:
+    """(FO)VPPSO by hand: the first half paused / updated with a random (VPPSO) or β order, the rest around gbest."""
+    n_trials, n, dim = x.shape
+    n1 = math.ceil(0.5 * n)
+    a = math.exp(-((2.5 * t / max_iter) ** 2.5))
+    updated = rng.random((n_trials, n1)) < update_probability
+    order = rng.random((n_trials, n1, 1)) if method == "vppso" else beta[:, None, None]
+    r6, r7 = rng.random((n_trials, n1, 1)), rng.random((n_trials, n1, 1))
+    x1, v1 = x[:, :n1], v[:, :n1]
+    v_new = np.abs(v1) ** (order * a) + 2 * r6 * (pb[:, :n1] - x1) + 2 * r7 * (gb - x1)
+    v1 = np.where(updated[:, :, None], np.clip(v_new, -vmax, vmax), v1)
+    u = 2.0 * rng.random((n_trials, n - n1, dim)) - 1.0
+    return np.concatenate([x1 + v1, gb + u * a * np.abs(gb) ** a], axis=1), np.concatenate([v1, v[:, n1:]], axis=1)
+
+
+def reference_update_bests(x: NDArray, f: NDArray, pb: NDArray, pbf: NDArray, g: NDArray, gf: NDArray) -> None:
+    """Personal and global bests of every trial updated in place from the new positions ``x`` and costs ``f``."""
+    better = f < pbf
+    pb[better], pbf[better] = x[better], f[better]
+    for b in range(len(gf)):
+        if pbf[b].min() < gf[b]:
+            g[b], gf[b] = pb[b, np.argmin(pbf[b])], pbf[b].min()
+
+
 def reference_run(method: str, objective: Callable, bounds: NDArray, n_trials: int, n: int, max_iter: int,
                   seed: int, options: dict) -> dict:
     """The documented loop written out independently: init, then move / clip / evaluate / bests / adapt."""
@@ -507,47 +553,23 @@ def reference_run(method: str, objective: Callable, bounds: NDArray, n_trials: i
     betas, positions = [], [x.copy()]
     past = [v.copy()]
     beta = np.ones(n_trials)
-    n1 = math.ceil(0.5 * n)
     for t in range(1, max_iter + 1):
         gb = g[:, None, :]
         if method == "pso":
-            w = 0.9 - 0.5 * t / max_iter
-            r1, r2 = rng.random((n_trials, n, dim)), rng.random((n_trials, n, dim))
-            v = np.clip(w * v + 2 * r1 * (pb - x) + 2 * r2 * (gb - x), -vmax, vmax)
-            x = x + v
+            x, v = reference_pso_move(x, v, pb, gb, t, max_iter, vmax, rng)
             beta = np.ones(n_trials)
         elif method == "fopso":
             alpha = options.get("alpha", 0.6)
-            c = reference_gl(alpha, 4)
-            r1, r2 = rng.random((n_trials, n, dim)), rng.random((n_trials, n, dim))
-            inertia = sum(c[k] * past[-1 - k] for k in range(min(4, len(past))))
-            v = np.clip(inertia + 2 * r1 * (pb - x) + 2 * r2 * (gb - x), -vmax, vmax)
-            past.append(v)
-            x = x + v
+            x, v = reference_fopso_move(x, pb, gb, past, alpha, vmax, rng)
             beta = np.full(n_trials, alpha)
         else:
-            a = math.exp(-((2.5 * t / max_iter) ** 2.5))
-            updated = rng.random((n_trials, n1)) < options.get("update_probability", 0.3)
-            if method == "vppso":
-                order = rng.random((n_trials, n1, 1))
-            else:
-                order = beta[:, None, None]
-            r6, r7 = rng.random((n_trials, n1, 1)), rng.random((n_trials, n1, 1))
-            x1, v1 = x[:, :n1], v[:, :n1]
-            v_new = np.abs(v1) ** (order * a) + 2 * r6 * (pb[:, :n1] - x1) + 2 * r7 * (gb - x1)
-            v1 = np.where(updated[:, :, None], np.clip(v_new, -vmax, vmax), v1)
-            u = 2.0 * rng.random((n_trials, n - n1, dim)) - 1.0
-            x = np.concatenate([x1 + v1, gb + u * a * np.abs(gb) ** a], axis=1)
-            v = np.concatenate([v1, v[:, n1:]], axis=1)
+            x, v = reference_vppso_move(method, x, v, pb, gb, beta, t, max_iter, vmax,
+                                        options.get("update_probability", 0.3), rng)
         betas.append(beta.copy())
         x = np.clip(x, low, high)
         positions.append(x.copy())
         f = objective(x.reshape(-1, dim)).reshape(n_trials, n)
-        better = f < pbf
-        pb[better], pbf[better] = x[better], f[better]
-        for b in range(n_trials):
-            if pbf[b].min() < gf[b]:
-                g[b], gf[b] = pb[b, np.argmin(pbf[b])], pbf[b].min()
+        reference_update_bests(x, f, pb, pbf, g, gf)
         series.append(gf.copy())
         if method == "fovppso":
             history = np.array(series)

@@ -60,18 +60,11 @@ def fly_formation(scenario: Scenario, config: FormationConfig, plan: Mapping[int
                   link: LinkSettings, *, seed: int = 0, disturbance_seed: int | None = None,
                   settings: FlightSettings = FlightSettings()) -> dict:
     """Fly ``plan`` ({uav id: (pose times (P,), waypoints (P, 3))}) in lockstep; run_metrics' summary."""
-    vehicle = FixedWingParams(climb_min=settings.climb_rate[0], climb_max=settings.climb_rate[1],
-                              cruise_speed=scenario.cruise_speed) if settings.model == "fixed_wing" else None
-    world = WorldSimulation(scenario, make_model(settings.model, vehicle), step_size=settings.step_size,
-                            goal_tolerance=settings.goal_tolerance, initial_speed=scenario.cruise_speed,
-                            command_timeout=settings.command_timeout, disturbance_seed=disturbance_seed)
+    world = flight_world(scenario, settings, disturbance_seed)
     ids = [int(i) for i in scenario.uav_ids]
     rows = {uav_id: scenario.index_of(uav_id) for uav_id in ids}
     order = [rows[uav_id] for uav_id in ids]
-    agents = [FormationAgent(uav_id, config, link, seed=seed) for uav_id in ids]
-    for agent in agents:
-        if not (agent.set_plan(0, dict(plan)) and agent.set_own_path(*plan[agent.uav_id], 0.0)):
-            raise ValueError(f"plan rejected by the agent of UAV {agent.uav_id}")
+    agents = planned_agents(ids, config, plan, link, seed)
     trace = TraceBuilder(ids)
     steps = steps_per_period(settings.control_period, settings.step_size)
     accelerations = np.zeros((len(ids), 3))
@@ -81,22 +74,9 @@ def fly_formation(scenario: Scenario, config: FormationConfig, plan: Mapping[int
         trace.add_states(now, ids, positions[order], modes[order])
         if world.all_done or now > settings.duration:
             break
-        active = np.zeros(len(ids), dtype=bool)
         record = now >= next_status - 1e-9
-        for agent in agents:
-            row = rows[agent.uav_id]
-            if modes[row] in (MODE_ARRIVED, MODE_COLLIDED):  # the node sends no command either
-                continue
-            agent.on_own_state(now, positions[row], velocities[row])
-            for sender in agent.input_ids:
-                other = rows[sender]
-                agent.on_neighbour_state(sender, now, positions[other], velocities[other], now, int(modes[other]))
-            command = agent.command(now)
-            if command is None:
-                continue
-            accelerations[row], active[row] = command.acceleration, True
-            if record:
-                trace.add_formation(now, command.formation_error, agent.uav_id, tuple(command.plan_deviation))
+        active = command_agents(agents, rows, now, positions, velocities, modes, accelerations,
+                                trace if record else None)
         if record:
             next_status = now + settings.status_period
         world.set_commands(active, accelerations)
@@ -105,3 +85,48 @@ def fly_formation(scenario: Scenario, config: FormationConfig, plan: Mapping[int
     summary["collisions"] = int(sum(summary.get("collided", {}).values()))
     summary["arrivals"] = int(sum(summary.get("goals_reached", {}).values()))
     return summary
+
+
+def flight_world(scenario: Scenario, settings: FlightSettings, disturbance_seed: int | None) -> WorldSimulation:
+    """The world core of a flight (a fixed wing gets the scenario's cruise speed and the climb rates)."""
+    vehicle = FixedWingParams(climb_min=settings.climb_rate[0], climb_max=settings.climb_rate[1],
+                              cruise_speed=scenario.cruise_speed) if settings.model == "fixed_wing" else None
+    return WorldSimulation(scenario, make_model(settings.model, vehicle), step_size=settings.step_size,
+                           goal_tolerance=settings.goal_tolerance, initial_speed=scenario.cruise_speed,
+                           command_timeout=settings.command_timeout, disturbance_seed=disturbance_seed)
+
+
+def planned_agents(ids: list[int], config: FormationConfig, plan: Mapping[int, tuple[NDArray, NDArray]],
+                   link: LinkSettings, seed: int) -> list[FormationAgent]:
+    """One agent per UAV, each given the whole plan and its own path at t = 0 (ValueError if one rejects it)."""
+    agents = [FormationAgent(uav_id, config, link, seed=seed) for uav_id in ids]
+    for agent in agents:
+        if not (agent.set_plan(0, dict(plan)) and agent.set_own_path(*plan[agent.uav_id], 0.0)):
+            raise ValueError(f"plan rejected by the agent of UAV {agent.uav_id}")
+    return agents
+
+
+def command_agents(agents: list[FormationAgent], rows: Mapping[int, int], now: float, positions: NDArray,
+                   velocities: NDArray, modes: NDArray, accelerations: NDArray,
+                   trace: TraceBuilder | None) -> NDArray[np.bool_]:
+    """One control instant: every flying agent hears the states of ``now`` and commands; the active rows.
+
+    The states are the world's rows (``rows``: uav id -> row). ``accelerations`` is updated in place
+    where an agent commands; its formation sample goes to ``trace`` when one is given (a status instant).
+    """
+    active = np.zeros(len(agents), dtype=bool)
+    for agent in agents:
+        row = rows[agent.uav_id]
+        if modes[row] in (MODE_ARRIVED, MODE_COLLIDED):  # the node sends no command either
+            continue
+        agent.on_own_state(now, positions[row], velocities[row])
+        for sender in agent.input_ids:
+            other = rows[sender]
+            agent.on_neighbour_state(sender, now, positions[other], velocities[other], now, int(modes[other]))
+        command = agent.command(now)
+        if command is None:
+            continue
+        accelerations[row], active[row] = command.acceleration, True
+        if trace is not None:
+            trace.add_formation(now, command.formation_error, agent.uav_id, tuple(command.plan_deviation))
+    return active

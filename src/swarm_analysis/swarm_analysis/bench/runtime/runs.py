@@ -49,6 +49,51 @@ class RunSpec:
         """Whether the agents take /swarm/states and send /swarm/commands (grouped, agent_topics swarm)."""
         return self.agents_per_process > 1 and self.agent_topics == "swarm"
 
+    @property
+    def wall_limit(self) -> float:
+        """Wall s after the launcher start at which the bench stops the run whatever its state."""
+        startup = self.startup_timeout or 120.0
+        if self.window is not None:
+            return startup + len(self.rtfs) * self.window + 90.0
+        return startup + 3.0 * (self.timeout or 3600.0) / (self.rtfs[0] or 1.0) + 90.0
+
+
+@dataclass(frozen=True)
+class BenchActions:
+    """What the bench does at one look at a run."""
+
+    rtf: float | None = None  # the next requested real-time factor to set
+    stop: bool = False  # ask the run to stop (the launcher's stop file)
+    interrupt: bool = False  # the stop was not obeyed within a minute: interrupt the launcher
+
+
+@dataclass
+class RtfWindows:
+    """When to switch the RTF and when to stop a run: one window per RTF from the clock start (wall s passed in)."""
+
+    rtfs: tuple[float, ...]
+    window: float | None  # None: no windows, the run ends itself (or at ``limit``)
+    began: float  # wall s of the launcher start
+    limit: float  # wall s after ``began`` at which the run is stopped anyway
+    switched: int = 1  # RTFs requested so far (the first at start)
+    stopped_by_bench: bool = False
+    stop_sent: float = 0.0
+
+    def step(self, now: float, started: float | None) -> BenchActions:
+        """The actions at wall time ``now``; ``started``: wall s of the clock start, None before it."""
+        rtf, stop = None, False
+        if started is not None and self.window is not None and not self.stopped_by_bench:
+            if self.switched < len(self.rtfs) and now >= started + self.switched * self.window:
+                rtf = self.rtfs[self.switched]
+                self.switched += 1
+            elif now >= started + len(self.rtfs) * self.window:
+                stop = True
+        if now - self.began > self.limit and not self.stopped_by_bench:
+            stop = True
+        if stop:
+            self.stopped_by_bench, self.stop_sent = True, now
+        return BenchActions(rtf, stop, self.stopped_by_bench and now - self.stop_sent > 60.0)
+
 
 def _tail(path: Path, lines: int = 15) -> str:
     try:
@@ -58,6 +103,7 @@ def _tail(path: Path, lines: int = 15) -> str:
 
 
 def launcher_command(spec: RunSpec, out: Path) -> list[str]:
+    """The launcher's command line of ``spec`` (output to ``out``, stopped through ``out``/stop)."""
     command = [sys.executable, "-m", "swarm_analysis.bench.runtime", "launch", "--stop-file", str(out / "stop")]
     if spec.startup_timeout is not None:
         command += ["--startup-timeout", f"{spec.startup_timeout:g}"]
@@ -96,64 +142,94 @@ def _stop(process: subprocess.Popen, first: int, grace: float) -> int:
         return process.wait()
 
 
+def probe_command(spec: RunSpec, out: Path) -> list[str]:
+    """The probe's command line of ``spec`` (result ``out``/probe.json, RTF requests through ``out``/set_rtf)."""
+    command = [sys.executable, "-m", "swarm_analysis.bench.runtime", "probe", "--out", str(out / "probe.json"),
+               "--control", str(out / "set_rtf")]
+    if spec.probe_uavs:
+        command += ["--uavs", ",".join(map(str, spec.probe_uavs))]
+    if spec.status_uavs:
+        command += ["--status-uavs", ",".join(map(str, spec.status_uavs))]
+    if spec.batched:
+        command += ["--batched"]
+    return command
+
+
+def run_environment(spec: RunSpec, out: Path) -> tuple[dict[str, str], DiscoveryServer | None]:
+    """The environment of the run's processes, and the Discovery Server (started) when ``spec`` asks for one."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    env.setdefault("ROS_DOMAIN_ID", "0")
+    if not spec.discovery_server:
+        return env, None
+    # started here, not by the launcher, so that the probe is a client too
+    server = DiscoveryServer(out / "discovery_server.log", env, die_with_parent)
+    return server.client_environment(env), server
+
+
+def _start(command: list[str], log_path: Path, env: dict[str, str]) -> subprocess.Popen:
+    with log_path.open("w") as log:
+        return subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                env=env, preexec_fn=die_with_parent)
+
+
+def start_probe(command: list[str], log_path: Path, env: dict[str, str]) -> subprocess.Popen:
+    """Start the probe; return once it is ready (or has ended, or after 60 s)."""
+    probe = _start(command, log_path, env)
+    deadline = time.monotonic() + 60.0
+    while "probe ready" not in log_path.read_text() and probe.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return probe
+
+
+def supervise(launcher: subprocess.Popen, out: Path, windows: RtfWindows) -> float | None:
+    """Act on ``windows`` every 0.2 s until the launcher ends; the wall s of the clock start (None: not seen)."""
+    started = None
+    while launcher.poll() is None:
+        time.sleep(0.2)
+        now = time.monotonic()
+        if started is None:
+            started = _clock_started(out / "probe.log")
+        actions = windows.step(now, started)
+        if actions.rtf is not None:
+            (out / "set_rtf").write_text(f"{actions.rtf:g}")
+        if actions.stop:
+            (out / "stop").touch()
+        if actions.interrupt:  # the monitor did not react
+            _stop(launcher, signal.SIGINT, 30.0)
+    return started
+
+
+def _read_json(path: Path) -> Any:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def run_failed(summary: dict[str, Any] | None, code: int, stopped_by_bench: bool) -> bool:
+    """Whether a run failed: no summary, an unexpected exit code, or interrupted without the bench asking."""
+    return summary is None or code not in (0, 1, 130) or (code == 130 and not stopped_by_bench)
+
+
+def log_tails(out: Path) -> dict[str, Any]:
+    """The last lines of the launcher's log and of the first eight node logs of a run."""
+    logs = sorted((out / "logs").glob("*.log")) if (out / "logs").is_dir() else []
+    return {"launcher_log_tail": _tail(out / "launcher.log"), "log_tails": {p.name: _tail(p) for p in logs[:8]}}
+
+
 def run_swarm(spec: RunSpec, out: Path, *, sample_period: float = 0.5, settle: float = 2.0) -> dict[str, Any]:
     """Start the probe, then the launcher; switch RTFs / stop after the windows; collect everything."""
     out.mkdir(parents=True, exist_ok=True)
-    control = out / "set_rtf"
     for stale in ("summary.json", "probe.json", "set_rtf", "stop"):
         (out / stale).unlink(missing_ok=True)
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    env.setdefault("ROS_DOMAIN_ID", "0")
-    server = None
-    if spec.discovery_server:  # started here, not by the launcher, so that the probe is a client too
-        server = DiscoveryServer(out / "discovery_server.log", env, die_with_parent)
-        env = server.client_environment(env)
-    probe_command = [sys.executable, "-m", "swarm_analysis.bench.runtime", "probe", "--out", str(out / "probe.json"),
-                     "--control", str(control)]
-    if spec.probe_uavs:
-        probe_command += ["--uavs", ",".join(map(str, spec.probe_uavs))]
-    if spec.status_uavs:
-        probe_command += ["--status-uavs", ",".join(map(str, spec.status_uavs))]
-    if spec.batched:
-        probe_command += ["--batched"]
-    probe_log = out / "probe.log"
-    with probe_log.open("w") as log:
-        probe = subprocess.Popen(probe_command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                 env=env, preexec_fn=die_with_parent)
-    deadline = time.monotonic() + 60.0
-    while "probe ready" not in probe_log.read_text() and probe.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.2)
+    env, server = run_environment(spec, out)
+    probe = start_probe(probe_command(spec, out), out / "probe.log", env)
     command = launcher_command(spec, out)
     began = time.monotonic()
-    with (out / "launcher.log").open("w") as log:
-        launcher = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                    env=env, preexec_fn=die_with_parent)
+    launcher = _start(command, out / "launcher.log", env)
     watched = {probe.pid: "probe"} | ({server.process.pid: "discovery_server"} if server else {})
     sampler = ChildSampler(launcher.pid, watched, sample_period)
     sampler.start()
-    if spec.window is not None:
-        limit = (spec.startup_timeout or 120.0) + len(spec.rtfs) * spec.window + 90.0
-    else:
-        limit = (spec.startup_timeout or 120.0) + 3.0 * (spec.timeout or 3600.0) / (spec.rtfs[0] or 1.0) + 90.0
-    started, switched, stopped_by_bench, stop_sent = None, 1, False, 0.0
+    windows = RtfWindows(spec.rtfs, spec.window, began, spec.wall_limit)
     try:
-        while launcher.poll() is None:
-            time.sleep(0.2)
-            now = time.monotonic()
-            if started is None:
-                started = _clock_started(probe_log)
-            if started is not None and spec.window is not None and not stopped_by_bench:
-                if switched < len(spec.rtfs) and now >= started + switched * spec.window:
-                    control.write_text(f"{spec.rtfs[switched]:g}")
-                    switched += 1
-                elif now >= started + len(spec.rtfs) * spec.window:
-                    (out / "stop").touch()
-                    stopped_by_bench, stop_sent = True, now
-            if now - began > limit and not stopped_by_bench:
-                (out / "stop").touch()
-                stopped_by_bench, stop_sent = True, now
-            if stopped_by_bench and now - stop_sent > 60.0:  # the monitor did not react: interrupt
-                _stop(launcher, signal.SIGINT, 30.0)
+        started = supervise(launcher, out, windows)
         code = launcher.wait()
     finally:
         if launcher.poll() is None:
@@ -163,19 +239,16 @@ def run_swarm(spec: RunSpec, out: Path, *, sample_period: float = 0.5, settle: f
         if server is not None:
             server.stop()
     wall = time.monotonic() - began
-    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else None
-    probe_data = json.loads((out / "probe.json").read_text()) if (out / "probe.json").is_file() else None
+    summary, probe_data = _read_json(out / "summary.json"), _read_json(out / "probe.json")
     result = {"name": spec.name, "command": command, "launcher_exit_code": code,
               "discovery": "server" if server else "simple (localhost)",
-              "stopped_by_bench": stopped_by_bench, "total_wall_s": wall, "summary": summary,
+              "stopped_by_bench": windows.stopped_by_bench, "total_wall_s": wall, "summary": summary,
               "startup_wall_s": (started - began) if started is not None else None,
               "probe": probe_data and {k: v for k, v in probe_data.items() if k not in ("latency_raw", "clock")},
               "cpu_whole_run": cpu_report(list(sampler.tracked.values()), None, None, sampler.machine),
               "windows": window_reports(spec, started, probe_data, sampler, settle), "out": str(out)}
-    if summary is None or code not in (0, 1, 130) or (code == 130 and not stopped_by_bench):
-        logs = sorted((out / "logs").glob("*.log")) if (out / "logs").is_dir() else []
-        result["error"] = {"launcher_log_tail": _tail(out / "launcher.log"),
-                           "log_tails": {p.name: _tail(p) for p in logs[:8]}}
+    if run_failed(summary, code, windows.stopped_by_bench):
+        result["error"] = log_tails(out)
     return result
 
 
@@ -187,7 +260,7 @@ def window_reports(spec: RunSpec, started: float | None, probe: dict[str, Any] |
     clock = np.asarray(probe["clock"], dtype=float)
     latency = [(float(w), float(v)) for values in probe.get("latency_raw", {}).values() for w, v in values]
     last_answer = max((w for w, _ in latency), default=float(clock[-1, 0]))
-    reports = []
+    reports: list[dict[str, Any]] = []
     for i, rtf in enumerate(spec.rtfs):
         t0 = started + (i * spec.window if spec.window else 0.0) + settle
         t1 = started + (i + 1) * spec.window if spec.window else last_answer
