@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from swarm_planner.mission import MissionContext, evaluate_paths
 from uav_agent.agent_core import FormationAgent, LinkSettings
-from uav_agent.consensus_cli import load_config
+from uav_agent.formation_config import load_config
 from world_sim.scenario import ScenarioError, parse_scenario
 
 BASE = yaml.safe_load((REPO / "config" / "scenario2.yaml").read_text())

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from uav_agent.consensus import ConsensusGains, formation_error, offsets_from_slots, simulate_closed_loop
-from uav_agent.consensus_cli import load_config, main
+from uav_agent.consensus_cli import main
 from uav_agent.delay_margin import characteristic_roots, delay_margin, mode_delay_margin, spectral_abscissa
+from uav_agent.formation_config import load_config
 from uav_agent.graph import Graph, chain_graph, path_graph, ring_graph, star_graph
 
 ROOT = Path(__file__).resolve().parents[1]

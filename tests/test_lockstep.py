@@ -20,7 +20,7 @@ import pytest
 from conftest import REPO
 
 from uav_agent.agent_core import FormationAgent, LinkSettings, message_uniform
-from uav_agent.consensus_cli import load_config
+from uav_agent.formation_config import load_config
 from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
 
 WALL_FIELDS = {"wall_time_s", "real_time_factor", "launcher_wall_time_s", "ros_domain_id", "bag", "scenario",

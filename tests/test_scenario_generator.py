@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from swarm_analysis.bench.runtime.cases import write_swarm_files
-from uav_agent.consensus_cli import load_config
+from uav_agent.formation_config import load_config
 from world_sim.scenario import load_scenario
 from world_sim.scenario_generator import generate_scenario, lateral_order, main, scenario_yaml
 

@@ -29,7 +29,7 @@ from swarm_bringup.run_metrics import TraceBuilder, formation_graph, run_metrics
 from swarm_node.parameters import Parameter
 from uav_agent.agent_core import FormationAgent, LinkSettings
 from uav_agent.agent_parameters import PARAMETERS as AGENT
-from uav_agent.consensus_cli import FormationConfig
+from uav_agent.formation_config import FormationConfig
 from world_sim.dynamics import FixedWingParams, make_model
 from world_sim.lockstep import steps_per_period
 from world_sim.scenario import Scenario

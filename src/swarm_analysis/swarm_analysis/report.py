@@ -20,7 +20,7 @@ import yaml
 from rosbags.highlevel import AnyReader
 
 from swarm_bringup.run_metrics import RunTrace, TraceBuilder, formation_graph, run_metrics
-from uav_agent.consensus_cli import ConfigError, load_config
+from uav_agent.formation_config import ConfigError, load_config
 from world_sim.scenario import Scenario, parse_scenario
 
 

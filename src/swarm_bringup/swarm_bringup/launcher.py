@@ -30,7 +30,7 @@ from swarm_bringup.run_options import add_run_arguments
 from swarm_bringup.run_setup import plan_run
 from swarm_bringup.run_summary import mission_succeeded, write_summary
 from swarm_node.parameters import ParameterError
-from uav_agent.consensus_cli import ConfigError
+from uav_agent.formation_config import ConfigError
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
 
 if TYPE_CHECKING:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from uav_agent.consensus_cli import FormationConfig
+from uav_agent.formation_config import FormationConfig
 from world_sim import safety
 from world_sim.scenario import Scenario
 from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED

@@ -38,7 +38,7 @@ from swarm_node import lifecycle
 from swarm_node.parameters import ParameterError
 from swarm_node.ros_parameters import declare
 from swarm_topics.swarm_states import unpack_swarm_state
-from uav_agent.consensus_cli import ConfigError, load_config
+from uav_agent.formation_config import ConfigError, load_config
 from world_sim.messages import seconds_of
 from world_sim.scenario import ScenarioError, load_scenario
 from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED

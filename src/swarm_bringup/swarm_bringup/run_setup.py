@@ -20,9 +20,9 @@ import yaml
 from swarm_bringup import run_description
 from swarm_bringup.run_description import RunDescription, RunError, describe_run
 from swarm_node.parameters import Parameter, validate
-from uav_agent.consensus_cli import ConfigError, load_config
 from uav_agent.delay_margin import delay_margin, leader_follower_margin
 from uav_agent.derived_formation import derived_formation
+from uav_agent.formation_config import ConfigError, load_config
 from world_sim.scenario import Scenario
 
 

@@ -60,8 +60,8 @@ from swarm_analysis.provenance import code_state
 from swarm_bringup import CONFIG_DIR
 from swarm_bringup.cli_args import positive_float
 from uav_agent.agent_core import LinkSettings
-from uav_agent.consensus_cli import ConfigError, FormationConfig, load_config
 from uav_agent.delay_margin import delay_margin, leader_follower_margin
+from uav_agent.formation_config import ConfigError, FormationConfig, load_config
 
 
 def _float_list(low: float, high: float, what: str) -> Any:

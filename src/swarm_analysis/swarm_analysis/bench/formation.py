@@ -51,8 +51,8 @@ from swarm_bringup import CONFIG_DIR
 from swarm_bringup.cli_args import non_negative_float, positive_float, positive_int
 from swarm_planner.process_tuning import compute_pool
 from uav_agent.agent_core import LinkSettings
-from uav_agent.consensus_cli import ConfigError, FormationConfig, load_config
 from uav_agent.delay_margin import leader_follower_margin
+from uav_agent.formation_config import ConfigError, FormationConfig, load_config
 from world_sim.scenario import ScenarioError, load_scenario
 
 CONTROLLERS = ("on", "leader-only", "off")
