@@ -88,14 +88,20 @@ def normalized_node(node, modules: dict) -> dict:
             "namespace": node.namespace, "params_file": files[0] if files else None, "parameters": values}
 
 
-def launched(monkeypatch, scenario: Path, arguments: dict[str, str]) -> tuple[list, object]:
-    """Run the launch file's description with the stand-ins: (its Node stand-ins, its event handler)."""
+def launch_module(monkeypatch):
+    """swarm.launch.py imported with the stand-ins of launch/launch_ros in their place."""
     monkeypatch.syspath_prepend(str(STANDINS))
     for name in [m for m in sys.modules if m.split(".")[0] in ("launch", "launch_ros")]:
         monkeypatch.delitem(sys.modules, name)
     spec = importlib.util.spec_from_file_location("swarm_launch_under_test", LAUNCH_FILE)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
+    return module
+
+
+def launched(monkeypatch, scenario: Path, arguments: dict[str, str]) -> tuple[list, object]:
+    """Run the launch file's description with the stand-ins: (its Node stand-ins, its event handler)."""
+    module = launch_module(monkeypatch)
     from launch import LaunchContext
     from launch.actions import DeclareLaunchArgument, OpaqueFunction, RegisterEventHandler
     from launch_ros.actions import Node
@@ -214,12 +220,7 @@ def _relocated(parameters: dict, tmp_path: Path) -> dict:
 def test_show_args_lists_every_option_of_run(monkeypatch):
     from swarm_bringup.run_options import OPTIONS
 
-    monkeypatch.syspath_prepend(str(STANDINS))
-    for name in [m for m in sys.modules if m.split(".")[0] in ("launch", "launch_ros")]:
-        monkeypatch.delitem(sys.modules, name)
-    spec = importlib.util.spec_from_file_location("swarm_launch_args", LAUNCH_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = launch_module(monkeypatch)
     from launch.actions import DeclareLaunchArgument
 
     declared = [e for e in module.generate_launch_description().entities if isinstance(e, DeclareLaunchArgument)]
