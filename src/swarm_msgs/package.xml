@@ -18,6 +18,7 @@
 
   <exec_depend>rosidl_default_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>  <!-- swarm_node.ros_parameters: parameter descriptors -->
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 
