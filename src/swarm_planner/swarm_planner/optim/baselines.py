@@ -4,7 +4,7 @@ They are the baselines a researcher would pick for a box-bounded black-box probl
 the swarm methods' budget, ``n_particles · (max_iter + 1)`` objective evaluations (30 030 at the
 paper's 30 particles × 1000 iterations), so every method of a campaign sees the same budget.
 
-Choices, all documented in the README:
+Choices, all documented in docs/design.md (choices where the paper is silent):
 
 * **CMA-ES** is ``cma.CMAEvolutionStrategy`` (pycma, pinned) driven through ask/tell. It searches
   the unit cube mapped affinely onto the box (so one step size σ0 fits boxes of any aspect ratio),

@@ -15,7 +15,7 @@ Conventions (scipy.optimize.differential_evolution-like API, pyswarms-like vecto
   velocity), "absorb" (clip, and zero the velocity components that left the box) or "reflect"
   (mirror the position at the wall, reverse those velocity components, then clip). With "clip",
   particles that overshoot stay on the wall and, at high D, the swarm often converges with some
-  coordinates on a wall (see the README's boundary table); the other two counter that.
+  coordinates on a wall (see the boundary table in docs/results-optimizers.md); the other two counter that.
 * All randomness comes from one ``numpy.random.Generator`` built from ``rng``: same seed, same run.
   A batch draws every random block for all B trials at once (leading trial axis), so trial b of
   ``minimize_trials(…, n_trials=B, rng=s)`` is reproducible but differs from ``minimize(…, rng=s)``.
