@@ -18,10 +18,10 @@ from typing import Any
 from swarm_bringup import CONFIG_DIR
 from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int, speed_factor, tcp_port
 from swarm_planner.mission import PLANNERS
+from world_sim.world_parameters import MODELS, STEPPING
 
 FOXGLOVE_PORT = 8765  # the Foxglove WebSocket protocol's customary port
 NODE_KINDS = ("world_sim", "planner", "agent", "recorder", "foxglove_bridge", "swarm_monitor")  # --set targets
-MODELS = ("fixed_wing", "double_integrator")
 
 
 def _choice(*choices: str) -> Callable[[str], str]:
@@ -63,7 +63,7 @@ OPTIONS = (
     RunOption("out", "where summary.json and logs go (default: the record DIR or results/run-<name>)", Path,
               metavar="DIR"),
     RunOption("stepping", "lockstep (default): fixed control period, the world waits for every agent, the outcome "
-                          "does not depend on speed or load; free: wall-clock ticks", _choice("lockstep", "free"),
+                          "does not depend on speed or load; free: wall-clock ticks", _choice(*STEPPING),
               "lockstep"),
     RunOption("rtf", "lockstep: cap at N x real time, or max (default: as fast as the slowest node); free: the "
                      "real-time factor (default 20)", speed_factor, metavar="N|max"),

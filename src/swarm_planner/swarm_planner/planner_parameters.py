@@ -10,8 +10,7 @@ from swarm_node.parameters import Parameter, table
 from swarm_node.parameters import parameter_error as spec_error
 from swarm_planner.mission import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, PLANNERS
 from swarm_planner.optim import METHODS, parse_options
-
-STEPPING = ("lockstep", "free")
+from world_sim.world_parameters import STEPPING
 
 # The planner's FO-VPPSO reads Eq. (46) literally, V·β·a(t), and Eq. (45) by its prose: the reference-code
 # power form |V|^(β·a) drifts by up to 1 per component, as wide as the box of the waypoint offsets, and its

@@ -7,9 +7,10 @@ from collections.abc import Mapping
 from typing import Any
 
 from swarm_node.parameters import Parameter, table
+from world_sim.dynamics import MODELS as VEHICLE_MODELS
 from world_sim.lockstep import steps_per_period
 
-MODELS = ("fixed_wing", "double_integrator")
+MODELS = tuple(VEHICLE_MODELS)  # the vehicle models of world_sim.dynamics, by name
 STEPPING = ("lockstep", "free")
 
 PARAMETERS = table((
