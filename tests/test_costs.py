@@ -20,7 +20,8 @@ from swarm_planner.mission import (
     turn_angles,
     waypoint_times,
 )
-from swarm_planner.mission.costs import certified_distance
+from swarm_planner.mission.costs import certified_distance, near_pairs, uav_separation
+from swarm_planner.mission.timing import sample_legs
 from world_sim.obstacles import DynamicObstacles, StaticObstacles
 from world_sim.scenario import ConstraintLimits, CostParameters, SafetyDistances, load_scenario
 from world_sim.terrain import GaussianTerrain
@@ -243,21 +244,20 @@ def test_time_parameterization():
     assert track.arrival_time == 35.0
     # distance to the part still to be flown: from t = 25 s on only the upper half of the climb
     bundle = PathBundle([track, TimedPath.from_waypoints(path[:2], 50.0, 5.0)])  # padded to 3 points
-    np.testing.assert_allclose(bundle.distance_after([[300, 400, 0], [0, 0, 0], [300, 400, 0]], [25, 0, 40]),
-                               [[500, 0, np.inf], [np.inf, 0, np.inf]])
+    np.testing.assert_allclose(bundle.distance_after([0, 0, 0, 1, 1, 1], [[300, 400, 0], [0, 0, 0], [300, 400, 0]] * 2,
+                                                     [25, 0, 40] * 2), [500, 0, np.inf, np.inf, 0, np.inf])
 
 
 def test_path_bundle_stacks_every_paths_positions_in_order():
     rng = np.random.default_rng(11)
     paths = [TimedPath.from_waypoints(rng.normal(0.0, 1000.0, (int(rng.integers(2, 9)), 3)), rng.uniform(20.0, 60.0),
                                       rng.uniform(-10.0, 10.0)) for _ in range(37)]  # 2 to 8 points each
-    queries = rng.uniform(-50.0, 400.0, (5, 2, 9))
-    blocks = list(PathBundle(paths).chunks(16))
-    assert [len(block) for block in blocks] == [16, 16, 5]
-    stacked = np.concatenate([np.stack(block.coordinates_at(queries), axis=-1) for block in blocks])
-    assert stacked.shape == (37, 5, 2, 9, 3)
-    assert all(np.array_equal(stacked[row], path.position_at(queries)) for row, path in enumerate(paths))
-    assert list(PathBundle([]).chunks(16)) == []
+    rows = np.sort(rng.integers(0, 37, 60))
+    queries = rng.uniform(-50.0, 400.0, (60, 2, 9))
+    stacked = np.moveaxis(PathBundle(paths).coordinates_of(rows, queries), 0, -1)
+    assert stacked.shape == (60, 2, 9, 3)
+    assert all(np.array_equal(stacked[m], paths[row].position_at(queries[m])) for m, row in enumerate(rows))
+    assert PathBundle([]).coordinates_of(np.zeros(0, dtype=np.int64), np.zeros((0, 4))).shape == (3, 0, 4)
 
 
 def test_vectorized_evaluation_equals_per_path_evaluation():
@@ -278,3 +278,29 @@ def test_vectorized_evaluation_equals_per_path_evaluation():
         single = evaluate_paths(paths[i : i + 1], ctx).path(0)
         assert single == batch.path(i)
     assert len({float(f) for f in batch.fitness}) > 1
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_separation_broad_phase_loses_no_violation(seed: int) -> None:
+    """Every (leg, other UAV) violation of the all-pairs check is found through near_pairs' pairs."""
+    rng = np.random.default_rng(seed)
+    def random_path(points: int) -> np.ndarray:
+        start = rng.uniform(0, 8000, 3) * [1, 1, 0.2]
+        return start + np.cumsum(rng.normal(0, 1500, (points, 3)) * [1, 1, 0.2], axis=0)
+    others = PathBundle([TimedPath.from_waypoints(random_path(int(rng.integers(2, 6))), rng.uniform(30, 70),
+                                                  rng.uniform(-50, 50)) for _ in range(25)])
+    paths = np.stack([random_path(5) for _ in range(30)])
+    samples, times = sample_legs(paths, 12), sample_times(paths, 12, 50.0, rng.uniform(-20, 20))
+    count, closest = uav_separation(paths, samples, times, others, 600.0)
+    rows, columns = np.repeat(np.arange(len(others)), len(paths)), np.tile(np.arange(len(paths)), len(others))
+    relative = samples[columns].transpose(3, 0, 1, 2) - others.coordinates_of(rows, times[columns])
+    separation = np.sqrt((relative**2).sum(axis=0))
+    step = np.sqrt((np.diff(relative, axis=-1) ** 2).sum(axis=0)).max(axis=-1, keepdims=True)
+    certified = np.maximum(certified_distance(separation, step), 0.0).reshape(len(others), len(paths), 4, 12)
+    parked = others.distance_after(rows, paths[columns, -1], times[columns, -1, -1]).reshape(len(others), -1)
+    expected = (certified < 600.0).any(axis=-1).sum(axis=(0, 2)) + (parked < 600.0).sum(axis=0)
+    assert expected.sum() > 0 and np.array_equal(count, expected)
+    near = np.minimum(certified.min(axis=(2, 3)), parked).min(axis=0)
+    assert np.all(closest >= near) and np.array_equal(closest[near < 600.0], near[near < 600.0])
+    kept_rows, _ = near_pairs(samples, times, others, 600.0)
+    assert len(kept_rows) < len(rows) and np.all(np.diff(kept_rows) >= 0)  # pruned, sorted by other UAV

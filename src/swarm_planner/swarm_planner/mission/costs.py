@@ -30,6 +30,11 @@ timing.py); no loop runs over paths or samples. Choices where the paper is silen
   obstacles and the constant-velocity prediction; approximately when the other UAV turns between
   two samples). So a leg violates d_safe when a sample is closer than sqrt(d_safe^2 + h^2/4), and
   the reported minimum clearances/separations are these lower bounds.
+- Broad phase (:func:`near_pairs`): a path is compared only with the other UAVs whose space-time
+  boxes come within d_safe + the sampling step of it; the pairs left out are certified clear, so
+  the violation counts (and the fitness) are those of the all-pairs check, bit for bit, and the
+  plan time grows with the UAVs that come near, not with N. The reported minimum separation is
+  over the UAVs kept (inf when none comes that near).
 """
 
 from __future__ import annotations
@@ -44,9 +49,6 @@ from swarm_planner.mission.timing import PathBundle, leg_lengths
 from world_sim.obstacles import DynamicObstacles, StaticObstacles
 from world_sim.scenario import GROUND_TOLERANCE_M, CostParameters, SafetyDistances
 from world_sim.terrain import GaussianTerrain
-
-BLOCK_SAMPLES = 1 << 16  # (other UAV, sample) pairs per block of the separation check: bounds the temporaries
-# (measured: 2^12 to 2^20 within ±10 % on scenario 2 and a 100-UAV swarm; smaller blocks are slower)
 
 
 def flight_length_cost(paths: NDArray[np.float64], length_unit: float) -> tuple[NDArray, NDArray]:
@@ -139,21 +141,76 @@ def collision_violations(paths: NDArray[np.float64], samples: NDArray[np.float64
     dynamic_count, dynamic_min = _violations(certified_distance(dynamic_clearance, dynamic_spacing),
                                              safety.obstacle)
 
-    uav_count = np.zeros(len(paths), dtype=np.int64)
-    min_separation = np.full(len(paths), np.inf)
-    block_size = max(1, BLOCK_SAMPLES // samples[..., 0].size)
-    for block in others.chunks(block_size):  # component-wise on (K, n, L, S) arrays: the fastest layout
-        relative = [samples[..., axis] - coordinate for axis, coordinate in enumerate(block.coordinates_at(times))]
-        separation = np.sqrt(sum(component**2 for component in relative))
-        step = np.sqrt(sum(np.diff(component, axis=3) ** 2 for component in relative)).max(axis=3, keepdims=True)
-        certified = np.maximum(certified_distance(separation, step), 0.0)  # (K, n, L, S)
-        flying_count = (certified < safety.uav).any(axis=3).sum(axis=(0, 2))  # (leg, other UAV) pairs
-        flying_min = certified.min(axis=(0, 2, 3))
-        parked = block.distance_after(paths[:, -1], times[:, -1, -1])  # (K, n): this UAV at its goal, K flying
-        uav_count += flying_count + (parked < safety.uav).sum(axis=0)
-        min_separation = np.minimum(min_separation, np.minimum(flying_min, parked.min(axis=0)))
+    uav_count, min_separation = uav_separation(paths, samples, times, others, safety.uav)
     return CollisionTerm(static_count, dynamic_count, uav_count, np.minimum(static_min, dynamic_min),
                          min_separation)
+
+
+def _box_gap2(lower_a: NDArray, upper_a: NDArray, lower_b: NDArray, upper_b: NDArray) -> NDArray[np.float64]:
+    """Squared distance between axis-aligned boxes (..., k) given by their corners (broadcasting)."""
+    gap = np.maximum(np.maximum(lower_a - upper_b, lower_b - upper_a), 0.0)
+    return cast(NDArray[np.float64], (gap * gap).sum(axis=-1))
+
+
+def near_pairs(samples: NDArray[np.float64], times: NDArray[np.float64], others: PathBundle,
+               limit: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Broad phase of the separation check: the (other UAV k, path n) pairs that may come closer than
+    ``limit`` (certified) at equal times, sorted by k; every other pair is certified clear.
+
+    A pair is kept when some leg of path n and some space-time box of path k (a leg, or the path
+    parked at its start before departure / at its goal after arrival) overlap in time and come within
+    limit + h in space, h = the leg's sample spacing + k's top speed x the leg's sample interval
+    (>= the relative displacement between two samples). A pair dropped has every sampled distance
+    d >= limit + h, so its certified distance sqrt(d^2 - h^2/4) exceeds ``limit``: no violation is lost.
+    """
+    n, legs, count = times.shape
+    lower_xyz, upper_xyz = samples.min(axis=2), samples.max(axis=2)  # (n, L, 3)
+    span = (count - 1) if count > 1 else 1
+    spacing = np.linalg.norm(samples[:, :, -1] - samples[:, :, 0], axis=-1) / span  # (n, L)
+    interval = (times[:, :, -1] - times[:, :, 0]) / span
+    reach = limit + spacing.max(axis=1)[None] + others.max_speed[:, None] * interval.max(axis=1)[None]  # (K, n)
+    close = _box_gap2(lower_xyz.min(axis=1)[None], upper_xyz.max(axis=1)[None], others.lower[:, None],
+                      others.upper[:, None]) <= reach * reach  # whole paths, (K, n)
+    rows, columns = np.nonzero(close)
+    if len(rows) == 0:
+        return rows, columns
+    lower = np.concatenate([lower_xyz, times[:, :, :1]], axis=-1)[columns][:, :, None]  # (M, L, 1, 4)
+    upper = np.concatenate([upper_xyz, times[:, :, -1:]], axis=-1)[columns][:, :, None]
+    box_lower, box_upper = others.box_lower[rows][:, None], others.box_upper[rows][:, None]  # (M, 1, B, 4)
+    in_time = (lower[..., 3] <= box_upper[..., 3]) & (box_lower[..., 3] <= upper[..., 3])  # (M, L, B)
+    leg_reach = limit + spacing[columns] + others.max_speed[rows, None] * interval[columns]  # (M, L)
+    near = in_time & (_box_gap2(lower[..., :3], upper[..., :3], box_lower[..., :3], box_upper[..., :3])
+                      <= (leg_reach * leg_reach)[..., None])
+    keep = near.any(axis=(1, 2))
+    return rows[keep], columns[keep]
+
+
+def uav_separation(paths: NDArray[np.float64], samples: NDArray[np.float64], times: NDArray[np.float64],
+                   others: PathBundle, limit: float) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Eq. (7)'s UAV part: (leg, other UAV) pairs closer than ``limit`` (certified, at equal times),
+    plus one per other UAV still flying past this UAV's goal after its arrival; and the closest
+    certified distance to the UAVs the broad phase (:func:`near_pairs`) keeps (inf if none). (n,) each."""
+    n = len(paths)
+    count, closest = np.zeros(n, dtype=np.int64), np.full(n, np.inf)
+    rows, columns = near_pairs(samples, times, others, limit)
+    if len(rows):
+        at = times[columns]
+        relative = samples[columns].transpose(3, 0, 1, 2) - others.coordinates_of(rows, at)  # (3, M, L, S)
+        separation = np.sqrt(sum(component**2 for component in relative))
+        step = np.sqrt(sum(np.diff(component, axis=-1) ** 2 for component in relative)).max(axis=-1, keepdims=True)
+        certified = np.maximum(certified_distance(separation, step), 0.0)  # (M, L, S)
+        count += np.bincount(columns, (certified < limit).any(axis=-1).sum(axis=-1), minlength=n).astype(np.int64)
+        np.minimum.at(closest, columns, certified.min(axis=(1, 2)))
+    arrival = times[:, -1, -1]
+    goal = paths[:, -1]
+    later = np.nonzero((others.times[:, -1][:, None] > arrival[None])  # k still flying when n arrives (K, n)
+                       & (_box_gap2(goal[None], goal[None], others.lower[:, None], others.upper[:, None])
+                          < limit * limit))
+    if len(later[0]):
+        parked = others.distance_after(later[0], goal[later[1]], arrival[later[1]])  # this UAV at its goal
+        count += np.bincount(later[1], parked < limit, minlength=n).astype(np.int64)
+        np.minimum.at(closest, later[1], parked)
+    return count, closest
 
 
 def collision_cost(violations: NDArray[np.int64], cost: CostParameters) -> NDArray[np.float64]:

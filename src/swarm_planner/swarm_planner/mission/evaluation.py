@@ -83,7 +83,7 @@ class PathCost:
     constraint_violations: int  # sum of Eqs. (8)-(11)
     min_terrain_clearance: float  # m, outside the take-off/landing zones
     min_obstacle_clearance: float  # m
-    min_uav_separation: float  # m, to higher-priority UAVs
+    min_uav_separation: float  # m, to the other UAVs that come near (costs.near_pairs), inf if none
     feasible: bool
 
     @property

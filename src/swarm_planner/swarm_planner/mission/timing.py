@@ -40,12 +40,13 @@ def sample_times(paths: NDArray[np.float64], samples_per_leg: int, speed: float,
 
 
 class PathBundle:
-    """Timed paths of K UAVs queried together, as stacked (K, ...) arrays.
+    """Timed paths of K UAVs queried together, as stacked (K, ...) arrays, with their space-time boxes.
 
-    What the lower-priority UAV is checked against: the cost model then works on one (K, n, L, S)
-    array per quantity instead of a dozen small operations per other UAV. Positions come from one
-    ``np.interp`` per path and axis (measured faster than a batched interval search for K = 8 to
-    99 paths), so they are bit for bit TimedPath.coordinates_at's.
+    What a lower-priority (or repaired) UAV is checked against. Positions come from one ``np.interp``
+    per path and axis over all the times asked of that path (bit for bit TimedPath.coordinates_at's).
+    For the separation check's broad phase every path carries its spatial bounding box and, per leg,
+    a space-time box (x, y, z, t); two more boxes hold it at its start before departure and at its
+    goal after arrival, where TimedPath puts it. ``max_speed`` bounds its motion between two times.
     """
 
     def __init__(self, paths: Sequence[TimedPath]) -> None:
@@ -58,42 +59,48 @@ class PathBundle:
             count = len(path.times)
             self.times[row, :count], self.times[row, count:] = path.times, path.times[-1]
             self.waypoints[row, :count], self.waypoints[row, count:] = path.waypoints, path.waypoints[-1]
-        self._chunks: dict[int, list[PathBundle]] = {}
+        self.lower, self.upper = self.waypoints.min(axis=1), self.waypoints.max(axis=1)  # (K, 3) spatial boxes
+        stamped = np.concatenate([self.waypoints, self.times[..., None]], axis=-1)  # (K, P, 4)
+        first, last = stamped[:, :-1], stamped[:, 1:]
+        before = np.concatenate([stamped[:, :1, :3], np.full((self.size, 1, 1), -np.inf)], axis=-1)
+        after = np.concatenate([stamped[:, -1:, :3], np.full((self.size, 1, 1), np.inf)], axis=-1)
+        self.box_lower = np.concatenate([np.minimum(first, last), before, stamped[:, -1:]], axis=1)  # (K, P + 1, 4)
+        self.box_upper = np.concatenate([np.maximum(first, last), stamped[:, :1], after], axis=1)
+        durations = np.diff(self.times, axis=1)
+        steps = np.linalg.norm(np.diff(self.waypoints, axis=1), axis=-1)
+        speeds = np.divide(steps, durations, out=np.zeros_like(steps), where=durations > 0)
+        self.max_speed = speeds.max(axis=1, initial=0.0)  # (K,) m/s
 
     def __len__(self) -> int:
         return self.size
 
-    def chunks(self, size: int) -> list[PathBundle]:
-        """Consecutive sub-bundles of at most ``size`` paths (bounds the memory of a query); built once per size."""
-        if size not in self._chunks:
-            self._chunks[size] = [self] if 0 < self.size <= size else [
-                PathBundle(self.paths[first:first + size]) for first in range(0, self.size, size)]
-        return self._chunks[size]
+    def coordinates_of(self, rows: NDArray[np.int64], times: NDArray[np.float64]) -> NDArray[np.float64]:
+        """x, y, z (3, M, ...) of path rows[m] at times[m] (M, ...); ``rows`` sorted (one np.interp per path)."""
+        coordinates = np.empty((3, *times.shape))
+        if len(rows) == 0:
+            return coordinates
+        bounds = np.flatnonzero(np.diff(rows)) + 1
+        for first, last in zip(np.r_[0, bounds], np.r_[bounds, len(rows)], strict=True):
+            coordinates[:, first:last] = self.paths[rows[first]].coordinates_at(times[first:last])
+        return coordinates
 
-    def coordinates_at(self, times: ArrayLike) -> tuple[NDArray[np.float64], ...]:
-        """x, y, z (K, *times.shape) of every path at times, as TimedPath.coordinates_at per path."""
-        times = np.asarray(times, dtype=float)
-        coordinates = np.empty((3, self.size, *times.shape))
-        for row, path in enumerate(self.paths):  # one np.interp per path and axis, each over all the times
-            coordinates[:, row] = path.coordinates_at(times)
-        return tuple(coordinates)
-
-    def distance_after(self, points: ArrayLike, times: ArrayLike) -> NDArray[np.float64]:
-        """Exact distance (K, n) from points (n, 3) to the part of each path flown after times (n,).
+    def distance_after(self, rows: ArrayLike, points: ArrayLike, times: ArrayLike) -> NDArray[np.float64]:
+        """Exact distance (M,) from points (M, 3) to the part of path rows[m] flown after times (M,).
 
         inf where that UAV has arrived by then. Used for a UAV parked at its goal.
         """
+        rows = np.asarray(rows, dtype=np.int64)
         points, times = np.asarray(points, dtype=float), np.asarray(times, dtype=float)
-        first, last = self.waypoints[:, None, :-1], self.waypoints[:, None, 1:]  # legs (K, 1, L, 3)
-        begin, end = self.times[:, None, :-1], self.times[:, None, 1:]
+        first, last = self.waypoints[rows, :-1], self.waypoints[rows, 1:]  # legs (M, L, 3)
+        begin, end = self.times[rows, :-1], self.times[rows, 1:]
         duration = np.where(end > begin, end - begin, 1.0)
-        flown = np.clip((times[None, :, None] - begin) / duration, 0.0, 1.0)[..., None]  # (K, n, L, 1)
-        start = first + flown * (last - first)  # where each leg's remaining part begins (K, n, L, 3)
+        flown = np.clip((times[:, None] - begin) / duration, 0.0, 1.0)[..., None]  # (M, L, 1)
+        start = first + flown * (last - first)  # where each leg's remaining part begins (M, L, 3)
         remaining = last - start
-        offset = points[None, :, None] - start
+        offset = points[:, None] - start
         along = (offset * remaining).sum(axis=-1) / np.maximum((remaining * remaining).sum(axis=-1),
                                                                np.finfo(float).tiny)
         closest = start + np.clip(along, 0.0, 1.0)[..., None] * remaining
-        distance = np.linalg.norm(points[None, :, None] - closest, axis=-1)
-        counted = (end > times[None, :, None]) & (np.arange(end.shape[-1]) < self.legs[:, None, None])
-        return np.where(counted, distance, np.inf).min(axis=2, initial=np.inf)
+        distance = np.linalg.norm(points[:, None] - closest, axis=-1)
+        counted = (end > times[:, None]) & (np.arange(end.shape[-1]) < self.legs[rows, None])
+        return np.where(counted, distance, np.inf).min(axis=1, initial=np.inf)
