@@ -1,6 +1,7 @@
 """Scenario files: load, validate and convert to SI (metres, seconds, radians).
 
-A scenario YAML describes the world (flying range, terrain peaks, obstacles; a dynamic obstacle may
+A scenario YAML describes the world (flying range, terrain peaks with an optional
+``cutoff_sigmas``, obstacles; a dynamic obstacle may
 have a ``maneuver: {time, velocity}``, its true velocity change that the planner does not predict,
 with time >= its start_time), the UAVs (ids, starts, goals), the safety distances, the cost
 parameters of paper §2.3 and the constraint limits of §2.4. Every length and position in a file is
@@ -247,7 +248,13 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
 
 
 def _parse_terrain(read: _Reader, data: Any, scale: float) -> GaussianTerrain:
-    terrain = read.mapping(data, "terrain", {"peaks"})
+    """``terrain: {peaks: [{height, centre, sigma}, ...], cutoff_sigmas: c}``; Eq. (2).
+
+    ``cutoff_sigmas`` (optional, a number > 0, in sigmas, so not scaled by the length unit): peak i
+    contributes 0 where ((x-X_i)/sx_i)^2 + ((y-Y_i)/sy_i)^2 > c^2 (world_sim.terrain), which lets a
+    large world evaluate only the peaks near a path; absent = every peak everywhere (the paper's).
+    """
+    terrain = read.mapping(data, "terrain", {"peaks"}, {"cutoff_sigmas"})
     peaks = read.sequence(terrain["peaks"], "terrain.peaks")
     heights, centres, sigmas = [], [], []
     for i, peak in enumerate(peaks):
@@ -259,8 +266,10 @@ def _parse_terrain(read: _Reader, data: Any, scale: float) -> GaussianTerrain:
         if np.any(sigma <= 0):
             raise read.fail(f"{key}.sigma", "widths must be > 0")
         sigmas.append(sigma)
+    cutoff = (read.number(terrain["cutoff_sigmas"], "terrain.cutoff_sigmas", positive=True)
+              if "cutoff_sigmas" in terrain else None)
     return GaussianTerrain(np.array(heights) * scale, np.reshape(centres, (-1, 2)) * scale,
-                           np.reshape(sigmas, (-1, 2)) * scale)
+                           np.reshape(sigmas, (-1, 2)) * scale, cutoff=cutoff)
 
 
 def _parse_uavs(read: _Reader, data: Any, scale: float, flying_range: NDArray,
