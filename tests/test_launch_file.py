@@ -143,10 +143,10 @@ def spawned(monkeypatch, scenario: Path, options: list[str]) -> tuple[list[FakeP
 
 
 def generated_scenario(folder: Path, n: int) -> Path:
-    from world_sim.scenario_generator import generate_scenario, scenario_yaml
+    from swarm_analysis.scenario_generator import generate_scenario, scenario_yaml
 
     path = folder / f"swarm{n}.yaml"
-    path.write_text(scenario_yaml(generate_scenario(n, 3, 20.0), f"test: {n} UAVs"))
+    path.write_text(scenario_yaml(generate_scenario(n, 3, 20.0).scenario, f"test: {n} UAVs"))
     return path
 
 

@@ -46,6 +46,8 @@ def test_every_message_type_round_trips_between_processes():
     assert plan.seed == 123456789012 and plan.algorithm == "fovppso" and list(plan.uav_ids) == [0, 3]
     assert [p.pose.position.x for p in plan.paths[1].poses] == [5.0, 6.0, 7.0]
     assert math.isinf(plan.costs[1].min_obstacle_clearance) and plan.costs[1].constraint_violations == 2
+    assert list(plan.costs[1].violation_kinds) == ["climb", "separation"]
+    assert list(plan.costs[1].violation_legs) == [0, -1] and list(plan.costs[1].violation_others) == [-1, 4]
     assert received["progress"].fractional_order == pytest.approx(0.63)
     assert received["obstacles"].dynamic_obstacles[0].velocity.y == 50.0
     assert list(received["status"].neighbours_heard) == [3, 7]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -62,18 +63,27 @@ def test_plan_scenario1_small_budget_is_feasible_for_all_uavs():
 
 
 def test_plan_report_agrees_with_the_cost_model():
-    plan = plan_swarm(SCENARIO2, method="pso", seed=0, n_particles=12, max_iter=15)
+    """Without repair: each UAV against the ones planned before it; after a repair: against every other."""
     context = MissionContext.from_scenario(SCENARIO2)
+    plan = plan_swarm(SCENARIO2, method="pso", seed=0, n_particles=12, max_iter=15, repair_budget=0)
+    assert not plan.feasible  # so that the repaired plan below differs
     planned = []
     for uav in plan.uavs:
         cost = evaluate_paths(uav.waypoints[None], context.with_others(planned)).path(0)
-        assert cost == uav.cost
+        assert cost == dataclasses.replace(uav.cost, violations=())
+        assert uav.feasible == (uav.cost.violations == ())
         planned.append(context.timed(uav.waypoints))
+    repaired = plan_swarm(SCENARIO2, method="pso", seed=0, n_particles=12, max_iter=15)
+    assert repaired.repair is not None and repaired.repair.evaluations > 0
+    timed = [context.timed(uav.waypoints) for uav in repaired.uavs]
+    for k, uav in enumerate(repaired.uavs):
+        cost = evaluate_paths(uav.waypoints[None], context.with_others(timed[:k] + timed[k + 1:])).path(0)
+        assert cost == dataclasses.replace(uav.cost, violations=())
 
 
 def test_histories_and_progress():
     calls = []
-    plan = plan_swarm(SCENARIO2, method="fovppso", seed=4, n_particles=10, max_iter=12,
+    plan = plan_swarm(SCENARIO2, method="fovppso", seed=4, n_particles=10, max_iter=12, repair_budget=0,
                       progress=lambda uav_id, info, cost: calls.append((uav_id, info.iteration, cost.fitness)))
     assert len(calls) == 9 * 12 and calls[0][:2] == (0, 1) and calls[-1][:2] == (8, 12)
     for uav in plan.uavs:

@@ -17,7 +17,7 @@ from swarm_planner.planning_process import PlanningProcess
 from world_sim.scenario import load_scenario
 
 SCENARIO2 = load_scenario(Path(__file__).resolve().parents[1] / "config" / "scenario2.yaml")
-BUDGET = {"method": "fovppso", "seed": 5, "n_waypoints": 3, "n_particles": 12, "max_iter": 7}
+BUDGET = {"method": "fovppso", "seed": 5, "n_waypoints": 3, "n_particles": 12, "max_iter": 7, "repair_budget": 0.0}
 
 
 @pytest.fixture(scope="module")

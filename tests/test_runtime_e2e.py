@@ -120,7 +120,7 @@ def test_a_hundred_uavs_fly_a_short_lockstep_run_in_agent_groups(tmp_path):
     formation, 2 s of lockstep flight at the 0.1 s control period: every control instant answered
     by all 100 agents, clean exit, no collision."""
     scenario = tmp_path / "swarm100.yaml"
-    subprocess.run([sys.executable, "-m", "world_sim.scenario_generator", "--uavs", "100", "--seed", "0",
+    subprocess.run([sys.executable, "-m", "swarm_analysis.scenario_generator", "--uavs", "100", "--seed", "0",
                     "--size", "16", "--out", str(scenario)], cwd=REPO, check=True, capture_output=True, timeout=120)
     out = tmp_path / "run"
     result = subprocess.run([sys.executable, "-m", "swarm_bringup.launcher", "run", str(scenario),

@@ -1,7 +1,9 @@
-"""The scenario generator (``./scripts/swarm scenario``): valid, seeded, documented N-UAV scenarios."""
+"""The scenario generator (``./scripts/swarm scenario``): valid, seeded, documented, solvable N-UAV scenarios."""
 
 from __future__ import annotations
 
+import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -9,15 +11,37 @@ import pytest
 import yaml
 
 from swarm_analysis.bench.runtime.cases import write_swarm_files
+from swarm_analysis.scenario_generator import GeneratedScenario, generate_scenario, lateral_order, main, scenario_yaml
+from swarm_planner.mission import MissionContext, TimedPath, evaluate_paths
+from swarm_planner.planner_parameters import PARAMETERS
 from uav_agent.formation_config import load_config
-from world_sim.scenario import load_scenario
-from world_sim.scenario_generator import generate_scenario, lateral_order, main, scenario_yaml
+from world_sim.scenario import Scenario, load_scenario, parse_scenario
 
 
 def write(tmp_path: Path, *argv: str) -> Path:
     out = tmp_path / "generated.yaml"
     assert main([*argv, "--out", str(out)]) == 0
     return out
+
+
+def assert_witness_feasible(scenario: Scenario, witness: list[TimedPath]) -> None:
+    """Every UAV's witness, against every other UAV's, in the cost model with the planner's safety margin added."""
+    margin = float(PARAMETERS["safety_margin"].default)
+    planning = replace(scenario, safety=replace(scenario.safety, uav=scenario.safety.uav + margin,
+                                                obstacle=scenario.safety.obstacle + margin))
+    assert len(witness) == scenario.n_uavs
+    for i, path in enumerate(witness):
+        assert np.array_equal(path.waypoints[0], scenario.starts[i]) and np.array_equal(path.waypoints[-1],
+                                                                                          scenario.goals[i])
+        constant_speed = TimedPath.from_waypoints(path.waypoints, scenario.cruise_speed)  # from t = 0
+        assert np.allclose(path.times, constant_speed.times, rtol=0.0, atol=1e-9)
+        context = MissionContext.from_scenario(planning, others=[*witness[:i], *witness[i + 1:]])
+        cost = evaluate_paths(path.waypoints[None], context).path(0)
+        assert cost.feasible, (i, cost)
+
+
+def loaded(generated: GeneratedScenario) -> tuple[Scenario, list[TimedPath]]:
+    return parse_scenario(generated.scenario), list(generated.witness)
 
 
 @pytest.mark.parametrize(("uavs", "obstacles", "moving"), [(1, 0, 0), (9, 3, 1), (200, 6, 2)])
@@ -38,23 +62,75 @@ def test_generated_scenarios_load_and_keep_their_promises(tmp_path, uavs, obstac
     for cylinder in data.get("static_obstacles", []):
         distances = np.linalg.norm(np.vstack([scenario.starts, scenario.goals])[:, :2] - cylinder["position"], axis=1)
         assert distances.min() >= cylinder["radius"] + 1500.0
+    witness = json.loads(path.with_name("generated.witness.json").read_text())  # the file next to it
+    assert witness["command"].startswith("./scripts/swarm scenario --uavs") and sorted(map(int, witness["uavs"])) \
+        == list(range(uavs))
+    assert_witness_feasible(scenario, [TimedPath(witness["uavs"][str(i)]["waypoints"], witness["uavs"][str(i)]["times"])
+                                       for i in range(uavs)])
 
 
-def test_the_same_seed_gives_the_same_file_and_another_seed_another() -> None:
-    texts = [scenario_yaml(generate_scenario(12, seed, None, 2, 1), "cmd") for seed in (7, 7, 8)]
-    assert texts[0] == texts[1] != texts[2]
+@pytest.mark.parametrize("pattern", ["line", "crossing", "converging", "swap"])
+@pytest.mark.parametrize("size", [30.0, 50.0])
+def test_every_pattern_comes_with_a_witness_the_cost_model_accepts(pattern, size) -> None:
+    for seed in (0, 1):
+        assert_witness_feasible(*loaded(generate_scenario(30, seed, size, pattern=pattern)))
+
+
+def test_crossing_routes_pass_the_centre_in_two_fans_of_staggered_starts() -> None:
+    scenario, _ = loaded(generate_scenario(30, 2, None, pattern="crossing"))
+    centre = scenario.flying_range[:2].mean(axis=1)
+    starts, goals = scenario.starts[:, :2], scenario.goals[:, :2]
+    route = goals - starts
+    offset = centre - starts
+    assert np.all(np.abs(route[:, 0] * offset[:, 1] - route[:, 1] * offset[:, 0]) / np.linalg.norm(route, axis=1)
+                  < 1.0)  # every straight line within 1 m of C
+    west = starts[:, 0] < centre[0]
+    assert np.all(west[::2]) and not np.any(west[1::2])  # A (even ids) west of C, B (odd ids) east
+    for group in (slice(0, None, 2), slice(1, None, 2)):  # radii 1 km apart: the group passes C one by one
+        assert np.allclose(np.diff(np.linalg.norm(starts[group] - centre, axis=1)), 1000.0, atol=0.2)
+    ends = np.vstack([starts, goals])
+    distances = np.linalg.norm(starts[:, None] - ends[None], axis=-1)
+    distances[np.arange(30), np.arange(30)] = np.inf
+    assert distances.min() >= 1000.0  # no start within 1 km of another start or a goal
+
+
+def test_converging_goals_are_a_line_abreast_1_km_apart_in_the_order_of_the_starts() -> None:
+    scenario, _ = loaded(generate_scenario(30, 2, None, pattern="converging"))
+    goals, starts = scenario.goals[:, 1], scenario.starts[:, 1]
+    assert np.allclose(np.diff(np.sort(goals)), 1000.0) and np.allclose(np.diff(np.sort(starts)), 2000.0)
+    assert np.argsort(goals).tolist() == np.argsort(starts).tolist() == lateral_order(30)
+
+
+def test_swap_pairs_exchange_ends_on_lanes_inside_the_safety_distance() -> None:
+    scenario, _ = loaded(generate_scenario(30, 2, None, pattern="swap"))
+    starts, goals = scenario.starts[:, :2], scenario.goals[:, :2]
+    lower, upper = slice(0, None, 2), slice(1, None, 2)
+    assert np.allclose(starts[lower, 0], goals[upper, 0]) and np.allclose(goals[lower, 0], starts[upper, 0])
+    lanes = starts[upper, 1] - starts[lower, 1]
+    assert np.allclose(lanes, 250.0) and np.all(lanes < scenario.safety.uav)
+    assert np.allclose(np.diff(np.sort(starts[lower, 1])), 2000.0)  # pairs 2 km apart
+
+
+def test_the_same_seed_gives_the_same_files_and_another_seed_others() -> None:
+    for pattern in ("line", "crossing"):
+        generated = [generate_scenario(12, seed, None, 2, 1, pattern) for seed in (7, 7, 8)]
+        texts = [scenario_yaml(g.scenario, "cmd") + g.witness_json("cmd") for g in generated]
+        assert texts[0] == texts[1] != texts[2]
     assert lateral_order(5) == [3, 1, 0, 2, 4]
 
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--uavs", "0", "--seed", "1"], "--uavs"), (["--uavs", "9", "--seed", "1", "--size", "5"], "--size"),
     (["--uavs", "9", "--seed", "1", "--obstacles", "-1"], "--obstacles"), (["--uavs", "x", "--seed", "1"], "--uavs"),
+    (["--uavs", "9", "--seed", "1", "--pattern", "zigzag"], "--pattern"),
+    (["--uavs", "9", "--seed", "1", "--pattern", "crossing", "--size", "16"], "--size"),
+    (["--uavs", "200", "--seed", "1", "--pattern", "crossing"], "--uavs"),
 ])
 def test_bad_arguments_exit_2_naming_the_argument(tmp_path, capsys, argv, message) -> None:
     with pytest.raises(SystemExit) as stop:
         main([*argv, "--out", str(tmp_path / "x.yaml")])
     assert stop.value.code == 2 and message in capsys.readouterr().err
-    assert not (tmp_path / "x.yaml").exists()
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_runtime_benchmark_flies_generated_scenarios_with_derived_formations(tmp_path) -> None:

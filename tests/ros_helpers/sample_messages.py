@@ -44,7 +44,8 @@ def sample_messages() -> dict[str, object]:
     state.velocity.x, state.velocity.y, state.velocity.z = 40.0, 3.0, -1.5
     cost = PathCost(uav_id=3, length=30123.4, terrain=0.87, collision=10.0, constraint_penalty=20.0,
                     constraint_violations=2, min_terrain_clearance=55.5, min_obstacle_clearance=float("inf"),
-                    min_uav_separation=812.0, feasible=False)
+                    min_uav_separation=812.0, feasible=False, violation_kinds=["climb", "separation"],
+                    violation_legs=[0, -1], violation_amounts=[1.5, 120.25], violation_others=[-1, 4])
     plan = SwarmPlan(plan_id=4, algorithm="fovppso", seed=123456789012, cruise_speed=50.0, uav_ids=[0, 3],
                      paths=[_path(0.0), _path(5.0)], costs=[PathCost(uav_id=0, feasible=True), cost],
                      total_fitness=77.25, planning_time=3.5)

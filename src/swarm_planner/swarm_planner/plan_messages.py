@@ -57,5 +57,8 @@ def plan_to_msg(plan: SwarmPlan, plan_id: int, stamp: Time) -> SwarmPlanMsg:
             constraint_violations=int(cost.constraint_violations),
             min_terrain_clearance=float(cost.min_terrain_clearance),
             min_obstacle_clearance=float(cost.min_obstacle_clearance),
-            min_uav_separation=float(cost.min_uav_separation), feasible=bool(cost.feasible)))
+            min_uav_separation=float(cost.min_uav_separation), feasible=bool(cost.feasible),
+            violation_kinds=[v.kind for v in cost.violations], violation_legs=[int(v.leg) for v in cost.violations],
+            violation_amounts=[float(v.amount) for v in cost.violations],
+            violation_others=[int(v.other) for v in cost.violations]))
     return msg

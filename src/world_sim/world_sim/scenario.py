@@ -60,8 +60,9 @@ class CostParameters:
     collision_penalty: float  # P_co of Eq. (7), per violation
     constraint_penalty: float  # added per violated constraint instance (Eqs. 8-11)
     samples_per_leg: int  # points sampled on every leg for clearance checks
-    length_unit: float  # m; f_LE is expressed in this unit (the file's length_unit) to keep the
-    #                     paper's balance between f_LE (km in the paper) and the unitless f_TR, f_CO
+    length_unit: float  # m; f_LE is expressed in this unit (``cost.length_unit``, default the file's
+    #                     length_unit) to keep the paper's balance between f_LE (km in the paper) and
+    #                     the unitless f_TR, f_CO; a file in m keeps it with ``cost: {length_unit: km}``
 
 
 @dataclass(frozen=True)
@@ -217,7 +218,10 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
                                    non_negative=True) * scale,
     )
     cost_data = read.mapping(top["cost"], "cost", {"terrain_q", "terrain_penalty", "collision_penalty",
-                                                    "constraint_penalty", "samples_per_leg"})
+                                                    "constraint_penalty", "samples_per_leg"}, {"length_unit"})
+    length_cost_unit = cost_data.get("length_unit", unit)
+    if length_cost_unit not in UNIT_SCALE:
+        raise read.fail("cost.length_unit", f"must be one of {sorted(UNIT_SCALE)}, got {length_cost_unit!r}")
     cost = CostParameters(
         terrain_q=read.number(cost_data["terrain_q"], "cost.terrain_q", positive=True) * scale,
         terrain_penalty=read.number(cost_data["terrain_penalty"], "cost.terrain_penalty", non_negative=True),
@@ -226,7 +230,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
         constraint_penalty=read.number(cost_data["constraint_penalty"], "cost.constraint_penalty",
                                        non_negative=True),
         samples_per_leg=read.integer(cost_data["samples_per_leg"], "cost.samples_per_leg", minimum=2),
-        length_unit=scale,
+        length_unit=UNIT_SCALE[length_cost_unit],
     )
     constraints = _parse_constraints(read, top["constraints"], scale)
     mission = read.mapping(top["mission"], "mission", {"cruise_speed"})

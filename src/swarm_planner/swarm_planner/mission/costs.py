@@ -64,22 +64,36 @@ class TerrainTerm:
     cost: NDArray[np.float64]  # f_TR
     through_terrain: NDArray[np.bool_]  # epsilon applied
     min_clearance: NDArray[np.float64]  # m, over samples outside the take-off/landing zones (inf if none)
+    depth: NDArray[np.float64]  # m, of the deepest sample below its required clearance (0: clear)
 
 
 def terrain_cost(paths: NDArray[np.float64], samples: NDArray[np.float64], terrain: GaussianTerrain,
                  safety: SafetyDistances, cost: CostParameters) -> TerrainTerm:
     """Eqs. (5)-(6): mountain terrain cost f_TR = Q / avg R, or epsilon through the mountains."""
     clearance = terrain.clearance(samples)  # (n, L, S)
-    radius2 = safety.takeoff_radius**2
-    in_zone = (_squared_distance(samples[..., :2], paths[:, None, None, 0, :2]) <= radius2) | (
-        _squared_distance(samples[..., :2], paths[:, None, None, -1, :2]) <= radius2)
-    too_low = np.where(in_zone, clearance < -GROUND_TOLERANCE_M, clearance < safety.terrain)
-    through = cast(NDArray[np.bool_], too_low.any(axis=(1, 2)))  # (n,): too_low is 3-D
+    in_zone = takeoff_zone(paths, samples, safety)
+    depth = terrain_shortfall(clearance, in_zone, safety).max(axis=(1, 2), initial=-np.inf)  # (n,)
+    through = depth > 0
     avg_r = np.maximum(clearance, 0.0).mean(axis=(1, 2))
     floor = cost.terrain_q / cost.terrain_penalty if cost.terrain_penalty > 0 else np.finfo(float).tiny
     f_tr = np.where(through, cost.terrain_penalty, cost.terrain_q / np.maximum(avg_r, floor))
     min_clearance = np.where(in_zone, np.inf, clearance).min(axis=(1, 2))
-    return TerrainTerm(f_tr, through, min_clearance)
+    return TerrainTerm(f_tr, through, min_clearance, np.maximum(depth, 0.0))
+
+
+def takeoff_zone(paths: NDArray[np.float64], samples: NDArray[np.float64],
+                 safety: SafetyDistances) -> NDArray[np.bool_]:
+    """Samples (n, L, S) within ``safety.takeoff_radius`` (horizontally) of their path's first or last point."""
+    radius2 = safety.takeoff_radius**2
+    return cast(NDArray[np.bool_], (_squared_distance(samples[..., :2], paths[:, None, None, 0, :2]) <= radius2) | (
+        _squared_distance(samples[..., :2], paths[:, None, None, -1, :2]) <= radius2))
+
+
+def terrain_shortfall(clearance: NDArray[np.float64], in_zone: NDArray[np.bool_],
+                      safety: SafetyDistances) -> NDArray[np.float64]:
+    """Eq. (5)'s "through the mountains" test per sample, as a depth (m): how far a sample is below the
+    clearance it needs (safety.terrain, or -GROUND_TOLERANCE_M inside a take-off/landing zone); > 0 fails."""
+    return np.where(in_zone, -GROUND_TOLERANCE_M, safety.terrain) - clearance
 
 
 def _squared_distance(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -88,7 +102,7 @@ def _squared_distance(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray
     return cast(NDArray[np.float64], sum(difference[..., axis] ** 2 for axis in range(difference.shape[-1])))
 
 
-def _step(relative: NDArray[np.float64]) -> NDArray[np.float64]:
+def relative_step(relative: NDArray[np.float64]) -> NDArray[np.float64]:
     """Largest displacement between consecutive samples of a leg: relative (n, L, S, ..., k) -> (n, L, 1, ...)."""
     steps = np.diff(relative, axis=2)
     return np.sqrt(sum(steps[..., axis] ** 2 for axis in range(steps.shape[-1]))).max(axis=2, keepdims=True)
@@ -136,7 +150,7 @@ def collision_violations(paths: NDArray[np.float64], samples: NDArray[np.float64
     static_count, static_min = _violations(certified_distance(static.clearance(samples), spacing),
                                            safety.obstacle)
     axes = dynamic.positions_at(times, include_maneuvers=dynamic_truth)  # (n, L, S, M, 2)
-    dynamic_spacing = _step(samples[..., None, :2] - axes)
+    dynamic_spacing = relative_step(samples[..., None, :2] - axes)
     dynamic_clearance = dynamic.clearance(samples, times, include_maneuvers=dynamic_truth)  # (n, L, S, M)
     dynamic_count, dynamic_min = _violations(certified_distance(dynamic_clearance, dynamic_spacing),
                                              safety.obstacle)
@@ -163,7 +177,7 @@ def near_pairs(samples: NDArray[np.float64], times: NDArray[np.float64], others:
     (>= the relative displacement between two samples). A pair dropped has every sampled distance
     d >= limit + h, so its certified distance sqrt(d^2 - h^2/4) exceeds ``limit``: no violation is lost.
     """
-    n, legs, count = times.shape
+    count = times.shape[-1]
     lower_xyz, upper_xyz = samples.min(axis=2), samples.max(axis=2)  # (n, L, 3)
     span = (count - 1) if count > 1 else 1
     spacing = np.linalg.norm(samples[:, :, -1] - samples[:, :, 0], axis=-1) / span  # (n, L)
@@ -192,25 +206,36 @@ def uav_separation(paths: NDArray[np.float64], samples: NDArray[np.float64], tim
     certified distance to the UAVs the broad phase (:func:`near_pairs`) keeps (inf if none). (n,) each."""
     n = len(paths)
     count, closest = np.zeros(n, dtype=np.int64), np.full(n, np.inf)
-    rows, columns = near_pairs(samples, times, others, limit)
+    rows, columns, certified = pair_separations(samples, times, others, limit)
     if len(rows):
-        at = times[columns]
-        relative = samples[columns].transpose(3, 0, 1, 2) - others.coordinates_of(rows, at)  # (3, M, L, S)
-        separation = np.sqrt(sum(component**2 for component in relative))
-        step = np.sqrt(sum(np.diff(component, axis=-1) ** 2 for component in relative)).max(axis=-1, keepdims=True)
-        certified = np.maximum(certified_distance(separation, step), 0.0)  # (M, L, S)
         count += np.bincount(columns, (certified < limit).any(axis=-1).sum(axis=-1), minlength=n).astype(np.int64)
         np.minimum.at(closest, columns, certified.min(axis=(1, 2)))
-    arrival = times[:, -1, -1]
-    goal = paths[:, -1]
-    later = np.nonzero((others.times[:, -1][:, None] > arrival[None])  # k still flying when n arrives (K, n)
-                       & (_box_gap2(goal[None], goal[None], others.lower[:, None], others.upper[:, None])
-                          < limit * limit))
-    if len(later[0]):
-        parked = others.distance_after(later[0], goal[later[1]], arrival[later[1]])  # this UAV at its goal
-        count += np.bincount(later[1], parked < limit, minlength=n).astype(np.int64)
-        np.minimum.at(closest, later[1], parked)
+    rows, columns, parked = parked_separations(paths, times, others, limit)
+    if len(rows):
+        count += np.bincount(columns, parked < limit, minlength=n).astype(np.int64)
+        np.minimum.at(closest, columns, parked)
     return count, closest
+
+
+def pair_separations(samples: NDArray[np.float64], times: NDArray[np.float64], others: PathBundle,
+                     limit: float) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """The near (other UAV k, path n) pairs and their certified distances (M, L, S) at equal times."""
+    rows, columns = near_pairs(samples, times, others, limit)
+    relative = samples[columns].transpose(3, 0, 1, 2) - others.coordinates_of(rows, times[columns])  # (3, M, L, S)
+    separation = np.sqrt(sum(component**2 for component in relative))
+    step = np.sqrt(sum(np.diff(component, axis=-1) ** 2 for component in relative)).max(axis=-1, keepdims=True)
+    return rows, columns, np.maximum(certified_distance(separation, step), 0.0)
+
+
+def parked_separations(paths: NDArray[np.float64], times: NDArray[np.float64], others: PathBundle,
+                       limit: float) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """(k, n) pairs where UAV k may pass within ``limit`` of path n's goal after n has arrived there,
+    and the exact distances (M,) from that goal to the rest of k's path."""
+    arrival, goal = times[:, -1, -1], paths[:, -1]
+    rows, columns = np.nonzero((others.times[:, -1][:, None] > arrival[None])  # k still flying then (K, n)
+                               & (_box_gap2(goal[None], goal[None], others.lower[:, None], others.upper[:, None])
+                                  < limit * limit))
+    return rows, columns, others.distance_after(rows, goal[columns], arrival[columns])
 
 
 def collision_cost(violations: NDArray[np.int64], cost: CostParameters) -> NDArray[np.float64]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -22,6 +23,9 @@ from swarm_planner.mission.timing import PathBundle, TimedPath, sample_legs, sam
 from world_sim.obstacles import DynamicObstacles, StaticObstacles
 from world_sim.scenario import ConstraintLimits, CostParameters, SafetyDistances, Scenario
 from world_sim.terrain import GaussianTerrain
+
+if TYPE_CHECKING:
+    from swarm_planner.mission.diagnosis import Violation
 
 
 @dataclass(frozen=True)
@@ -37,6 +41,7 @@ class MissionContext:
     cruise_speed: float  # m/s
     start_time: float = 0.0  # s, departure time of the evaluated paths
     others: tuple[TimedPath, ...] = field(default=())  # higher-priority UAVs (moving obstacles)
+    other_ids: tuple[int, ...] = field(default=())  # their UAV ids, for the diagnosis (-1: unknown)
     dynamic_truth: bool = False  # judge the dynamic obstacles' true motion instead of the prediction
 
     @classmethod
@@ -47,10 +52,11 @@ class MissionContext:
         return cls(scenario.terrain, scenario.static_obstacles,
                    scenario.dynamic_obstacles if dynamic_obstacles is None else dynamic_obstacles,
                    scenario.safety, scenario.cost, scenario.constraints, scenario.cruise_speed,
-                   float(start_time), tuple(others), dynamic_truth)
+                   float(start_time), tuple(others), (-1,) * len(others), dynamic_truth)
 
-    def with_others(self, others: Sequence[TimedPath]) -> MissionContext:
-        return replace(self, others=tuple(others))
+    def with_others(self, others: Sequence[TimedPath], ids: Sequence[int] | None = None) -> MissionContext:
+        """This context against ``others`` (UAV ``ids``, default -1 each)."""
+        return replace(self, others=tuple(others), other_ids=tuple([-1] * len(others) if ids is None else ids))
 
     @cached_property
     def other_paths(self) -> PathBundle:
@@ -82,16 +88,20 @@ class PathCost:
     altitude_violations: int  # Eq. (11)
     constraint_violations: int  # sum of Eqs. (8)-(11)
     min_terrain_clearance: float  # m, outside the take-off/landing zones
+    terrain_depth: float  # m, of the deepest sample below its required clearance (0: terrain-clear)
     min_obstacle_clearance: float  # m
     min_uav_separation: float  # m, to the other UAVs that come near (costs.near_pairs), inf if none
     feasible: bool
+    violations: tuple[Violation, ...] = ()  # the diagnosis of an infeasible planned path (diagnosis.py)
 
     @property
     def collision_violations(self) -> int:
         return self.static_violations + self.dynamic_violations + self.uav_violations
 
-    def as_dict(self) -> dict[str, float | int | bool]:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+    def as_dict(self) -> dict[str, Any]:
+        values: dict[str, Any] = {f.name: getattr(self, f.name) for f in fields(self)}
+        values["violations"] = [violation.as_dict() for violation in self.violations]
+        return values
 
 
 @dataclass(frozen=True)
@@ -114,6 +124,7 @@ class CostBreakdown:
     altitude_violations: NDArray[np.int64]
     constraint_violations: NDArray[np.int64]
     min_terrain_clearance: NDArray[np.float64]
+    terrain_depth: NDArray[np.float64]
     min_obstacle_clearance: NDArray[np.float64]
     min_uav_separation: NDArray[np.float64]
     feasible: NDArray[np.bool_]
@@ -123,7 +134,7 @@ class CostBreakdown:
 
     def path(self, index: int) -> PathCost:
         """The breakdown of one path of the batch, as Python scalars."""
-        return PathCost(**{f.name: getattr(self, f.name)[index].item() for f in fields(self)})
+        return PathCost(**{f.name: getattr(self, f.name)[index].item() for f in fields(self)})  # no diagnosis
 
 
 def evaluate_paths(paths: ArrayLike, context: MissionContext) -> CostBreakdown:
@@ -148,7 +159,7 @@ def evaluate_paths(paths: ArrayLike, context: MissionContext) -> CostBreakdown:
         leg_length_violations=violations.leg_length, turn_violations=violations.turn_angle,
         climb_violations=violations.climb_angle, altitude_violations=violations.altitude,
         constraint_violations=violations.total,
-        min_terrain_clearance=terrain.min_clearance,
+        min_terrain_clearance=terrain.min_clearance, terrain_depth=terrain.depth,
         min_obstacle_clearance=collisions.min_obstacle_clearance,
         min_uav_separation=collisions.min_uav_separation,
         feasible=(collisions.count == 0) & ~terrain.through_terrain & (violations.total == 0),

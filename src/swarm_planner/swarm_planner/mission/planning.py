@@ -28,14 +28,23 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass, fields, replace
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from swarm_planner.mission.diagnosis import diagnose
 from swarm_planner.mission.encoding import ENCODINGS, WaypointEncoding
 from swarm_planner.mission.evaluation import MissionContext, PathCost, evaluate_paths
+from swarm_planner.mission.repair import (
+    MAX_ATTEMPTS,
+    MIN_REPAIR_ITERATIONS,
+    RepairReport,
+    graded_score,
+    repair,
+    terrain_seed,
+)
 from swarm_planner.mission.timing import TimedPath
 from swarm_planner.optim import METHODS, IterationInfo, minimize
 from world_sim.obstacles import DynamicObstacles
@@ -44,6 +53,8 @@ from world_sim.scenario import Scenario
 DEFAULT_WAYPOINTS = 3
 DEFAULT_PARTICLES = 40
 DEFAULT_ITERATIONS = 150
+DEFAULT_REPAIR_BUDGET = 1.0  # repair evaluations at most, as a multiple of the priority pass's
+REPAIR_STREAM = 24  # the repair's generators: default_rng([seed, REPAIR_STREAM, UAV index, attempt])
 
 Progress = Callable[[int, IterationInfo, PathCost], None]
 
@@ -92,6 +103,7 @@ class SwarmPlan:
     cruise_speed: float  # m/s
     uavs: tuple[UavPlan, ...]
     wall_time: float  # s, the whole plan
+    repair: RepairReport | None = None  # None: no repair ran (the priority pass was feasible, or it was off)
 
     @property
     def uav_ids(self) -> NDArray[np.int64]:
@@ -127,7 +139,7 @@ class SwarmPlan:
             "n_waypoints": self.n_waypoints, "n_particles": self.n_particles, "max_iter": self.max_iter,
             "start_time": self.start_time, "cruise_speed": self.cruise_speed, "wall_time": self.wall_time,
             "total_fitness": self.total_fitness, "total_length_m": self.total("length"),
-            "feasible": self.feasible,
+            "feasible": self.feasible, "repair": None if self.repair is None else self.repair.as_dict(),
             "uavs": [{"uav_id": uav.uav_id, "waypoints": uav.waypoints.tolist(), "times": uav.times.tolist(),
                       "wall_time": uav.wall_time, **uav.cost.as_dict()} for uav in self.uavs],
         }
@@ -136,19 +148,22 @@ class SwarmPlan:
 class _Tracker:
     """Objective wrapper: one vectorized evaluation per call, remembering the best breakdown seen."""
 
-    def __init__(self, encoding: WaypointEncoding, context: MissionContext) -> None:
-        self.encoding, self.context = encoding, context
+    def __init__(self, encoding: WaypointEncoding, context: MissionContext, graded: bool = False) -> None:
+        self.encoding, self.context, self.graded = encoding, context, graded
         self.best_x: NDArray[np.float64] | None = None
         self.best_cost: PathCost | None = None
+        self.best_score = np.inf
         self.rows: dict[str, list[float]] = {name: [] for name in
                                              ("fitness", "f_le", "f_tr", "f_co", "constraint_penalty", "beta")}
 
     def evaluate(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The objective: the fitness (Eq. 3 + penalties), or the repair's graded score."""
         breakdown = evaluate_paths(self.encoding.decode(x), self.context)
-        best = int(np.argmin(breakdown.fitness))
-        if self.best_cost is None or breakdown.fitness[best] < self.best_cost.fitness:
-            self.best_x, self.best_cost = np.array(x[best]), breakdown.path(best)
-        return breakdown.fitness
+        scores = graded_score(breakdown, self.context) if self.graded else breakdown.fitness
+        best = int(np.argmin(scores))
+        if self.best_cost is None or scores[best] < self.best_score:
+            self.best_x, self.best_cost, self.best_score = np.array(x[best]), breakdown.path(best), scores[best]
+        return cast(NDArray[np.float64], scores)
 
     def cost_of(self, x: NDArray[np.float64]) -> PathCost:
         """Breakdown of the optimizer's best position (cached unless it is not the best evaluated)."""
@@ -172,6 +187,23 @@ STRAIGHT = "straight"  # the baseline planner: no optimizer
 PLANNERS = (*METHODS, STRAIGHT)  # every value of plan_swarm's ``method``
 
 
+def _optimize(tracker: _Tracker, method: str, rng: np.random.Generator, *, n_particles: int, max_iter: int,
+              attempts: int, options: Mapping[str, Any] | None, x0: NDArray | None,
+              callback: Callable[[IterationInfo], Any] | None) -> tuple[NDArray[np.float64], int, int]:
+    """Up to ``attempts`` optimizer runs (a fresh generator after the first) until the best path is feasible."""
+    nit = nfev = 0
+    for attempt in range(attempts):  # a fresh run (same tracker: the best over all runs wins)
+        result = minimize(tracker.evaluate, tracker.encoding.bounds, method=method, n_particles=n_particles,
+                          max_iter=max_iter, rng=rng.spawn(1)[0] if attempt else rng, callback=callback,
+                          options=options, x0=x0)
+        nit, nfev = nit + result.nit, nfev + result.nfev
+        assert tracker.best_cost is not None  # minimize evaluated
+        if tracker.best_cost.feasible:
+            break
+    assert tracker.best_x is not None
+    return tracker.best_x, nit, nfev
+
+
 def plan_swarm(
     scenario: Scenario,
     *,
@@ -189,6 +221,8 @@ def plan_swarm(
     others: Sequence[TimedPath] = (),
     attempts: int = 1,
     initial_paths: Sequence[ArrayLike] | None = None,
+    other_ids: Sequence[int] | None = None,
+    repair_budget: float = DEFAULT_REPAIR_BUDGET,
 ) -> SwarmPlan:
     """Plan every UAV of ``scenario`` in priority order with one optimizer run each.
 
@@ -209,6 +243,9 @@ def plan_swarm(
             planned UAV must avoid, like the higher-priority ones (partial replanning).
         initial_paths: per planned UAV a polyline (m, 3) from its start towards its goal, e.g. its
             current path when replanning; the swarm is seeded with one particle on it (warm start).
+        other_ids: the UAV id of each of ``others`` (for the diagnosis; default -1).
+        repair_budget: objective evaluations of the repair phase (repair.py) at most, as a multiple of
+            the priority pass's; 0: no repair. Only a plan with an infeasible UAV is repaired.
 
     ``method="straight"`` is the baseline without optimization: evenly spaced waypoints on the
     straight start-goal line, evaluated with the same cost model.
@@ -222,12 +259,15 @@ def plan_swarm(
     generators = np.random.default_rng(seed).spawn(scenario.n_uavs)
     began = time.perf_counter()
     planned: list[TimedPath] = list(others)
+    planned_ids = [-1] * len(others) if other_ids is None else [int(uav) for uav in other_ids]
+    coders = [ENCODINGS[encoding](starts[index], scenario.goals[index], n_waypoints, scenario.flying_range)
+              for index in range(scenario.n_uavs)]
     uavs: list[UavPlan] = []
     for index, uav_id in enumerate(scenario.uav_ids.tolist()):
         uav_began = time.perf_counter()
-        coder = ENCODINGS[encoding](starts[index], scenario.goals[index], n_waypoints, scenario.flying_range)
+        coder = coders[index]
         x0 = None if initial_paths is None else coder.encode(coder.through(initial_paths[index])[None])
-        tracker = _Tracker(coder, context.with_others(planned))
+        tracker = _Tracker(coder, context.with_others(planned, planned_ids))
 
         def callback(info: IterationInfo, tracker: _Tracker = tracker, uav_id: int = uav_id) -> None:
             cost = tracker.record(info)
@@ -239,20 +279,74 @@ def plan_swarm(
             tracker.evaluate(best_x[None])
             nit, nfev = 0, 1
         else:
-            nit = nfev = 0
-            for attempt in range(attempts):  # a fresh run (same tracker: the best over all runs wins)
-                result = minimize(tracker.evaluate, coder.bounds, method=method, n_particles=n_particles,
-                                  max_iter=max_iter, rng=generators[index].spawn(1)[0] if attempt else
-                                  generators[index], callback=callback, options=options, x0=x0)
-                nit, nfev = nit + result.nit, nfev + result.nfev
-                assert tracker.best_x is not None and tracker.best_cost is not None  # minimize evaluated
-                best_x = tracker.best_x
-                if tracker.best_cost.feasible:
-                    break
+            best_x, nit, nfev = _optimize(tracker, method, generators[index], n_particles=n_particles,
+                                          max_iter=max_iter, attempts=attempts, options=options, x0=x0,
+                                          callback=callback)
         waypoints = coder.decode(best_x[None])[0]
         timed = context.timed(waypoints)
-        uavs.append(UavPlan(uav_id, waypoints, timed.times, tracker.cost_of(best_x), tracker.history(),
+        cost = tracker.cost_of(best_x)
+        if not cost.feasible:
+            cost = replace(cost, violations=diagnose(waypoints, tracker.context, planned_ids))
+        uavs.append(UavPlan(uav_id, waypoints, timed.times, cost, tracker.history(),
                             nit, nfev, time.perf_counter() - uav_began))
         planned.append(timed)
+        planned_ids.append(int(uav_id))
+    report = None
+    if repair_budget > 0 and method != STRAIGHT and not all(uav.feasible for uav in uavs):
+        settings = _RepairSettings(method, n_particles, max_iter, options, coders, seed)
+        uavs, report = _repair(uavs, context, list(others), planned_ids[:len(others)], settings,
+                               int(repair_budget * sum(uav.nfev for uav in uavs)))
     return SwarmPlan(scenario.name, method, int(seed), n_waypoints, n_particles, max_iter, float(start_time),
-                     scenario.cruise_speed, tuple(uavs), time.perf_counter() - began)
+                     scenario.cruise_speed, tuple(uavs), time.perf_counter() - began, report)
+
+
+@dataclass(frozen=True)
+class _RepairSettings:
+    method: str
+    n_particles: int
+    max_iter: int
+    options: Mapping[str, Any] | None
+    coders: Sequence[WaypointEncoding]
+    seed: int
+
+
+def _repair(uavs: list[UavPlan], context: MissionContext, fixed: list[TimedPath], fixed_ids: list[int],
+            settings: _RepairSettings, budget: int) -> tuple[list[UavPlan], RepairReport]:
+    """The repair phase (repair.py) on the priority pass's plans; the repaired UAVs' plans replaced."""
+    ids = [uav.uav_id for uav in uavs]
+    spent: dict[int, tuple[int, int]] = {}  # per UAV index: the repair runs' iterations and evaluations
+
+    def judged(index: int, paths: Sequence[NDArray[np.float64]]) -> MissionContext:
+        rest = [context.timed(path) for k, path in enumerate(paths) if k != index]
+        return context.with_others(fixed + rest, fixed_ids + [uav for k, uav in enumerate(ids) if k != index])
+
+    def judge(index: int, paths: Sequence[NDArray[np.float64]]) -> PathCost:
+        around = judged(index, paths)
+        cost = evaluate_paths(paths[index][None], around).path(0)
+        return cost if cost.feasible else replace(cost, violations=diagnose(paths[index], around,
+                                                                             around.other_ids))
+
+    def replan(index: int, paths: Sequence[NDArray[np.float64]], attempt: int) -> tuple[NDArray[np.float64], int]:
+        coder, around = settings.coders[index], judged(index, paths)
+        tracker = _Tracker(coder, around, graded=True)
+        seeds = coder.encode(np.stack([coder.through(paths[index]),
+                                       terrain_seed(coder.start, coder.goal, coder.n_waypoints, around)]))
+        rng = np.random.default_rng([settings.seed, REPAIR_STREAM, index, attempt])
+        iterations = max(settings.max_iter, MIN_REPAIR_ITERATIONS) * (1 + attempt % MAX_ATTEMPTS)
+        best_x, nit, nfev = _optimize(tracker, settings.method, rng, n_particles=settings.n_particles,
+                                      max_iter=iterations, attempts=1,
+                                      options=settings.options, x0=seeds, callback=None)
+        done = spent.get(index, (0, 0))
+        spent[index] = (done[0] + nit, done[1] + nfev)
+        return coder.decode(best_x[None])[0], nfev
+
+    start = time.perf_counter()
+    paths, costs, report = repair([uav.waypoints for uav in uavs], ids, judge, replan,
+                                  lambda cost: float(graded_score(cost, context)), budget)
+    share = (time.perf_counter() - start) / max(len(uavs), 1)
+    repaired = []
+    for index, uav in enumerate(uavs):  # the history stays the priority pass's: the optimizer's convergence
+        nit, nfev = spent.get(index, (0, 0))
+        repaired.append(UavPlan(uav.uav_id, paths[index], context.timed(paths[index]).times, costs[index],
+                                uav.history, uav.nit + nit, uav.nfev + nfev, uav.wall_time + share))
+    return repaired, report

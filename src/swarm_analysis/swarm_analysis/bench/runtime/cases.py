@@ -7,9 +7,9 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from swarm_analysis.scenario_generator import generate_scenario, scenario_yaml
 from swarm_bringup.run_setup import write_derived_formation
 from world_sim.scenario import load_scenario
-from world_sim.scenario_generator import generate_scenario, scenario_yaml
 
 DEFAULT_CASES = "9:1:max,30:10:max,100:25:1/max"
 QUICK_CASES = "9:1:max,30:10:max"
@@ -92,6 +92,6 @@ def write_swarm_files(n: int, folder: Path) -> tuple[Path, Path]:
     folder.mkdir(parents=True, exist_ok=True)
     scenario_path, formation_path = folder / f"swarm{n}.yaml", folder / f"formation{n}.yaml"
     command = f"./scripts/swarm scenario --uavs {n} --seed {GENERATED_SEED} --size {GENERATED_SIZE_KM:g}"
-    scenario_path.write_text(scenario_yaml(generate_scenario(n, GENERATED_SEED, GENERATED_SIZE_KM), command))
+    scenario_path.write_text(scenario_yaml(generate_scenario(n, GENERATED_SEED, GENERATED_SIZE_KM).scenario, command))
     write_derived_formation(load_scenario(scenario_path), formation_path)  # (RunError: a ValueError)
     return scenario_path, formation_path

@@ -1,0 +1,201 @@
+"""Conflict repair after the priority pass (issue #24): infeasible UAVs are re-planned against every
+other UAV's path, with the levers that the measurements kept, inside an evaluation budget.
+
+Fixed-order prioritized planning is incomplete (Čáp et al., IEEE T-ASE 2015): a UAV planned late
+may find no feasible path among the paths fixed before it, and stays infeasible. The repair works
+on the whole plan instead (in the spirit of MAPF-LNS2, Li et al. AAAI 2022, which re-plans the
+conflicting part, and PBS, Ma et al. AAAI 2019, which searches over who yields to whom):
+
+1. Every planned UAV is judged against *all* the others (and the fixed ``others`` of a partial
+   replan), not only the higher-priority ones; the infeasible ones are queued in priority order.
+2. A queued UAV is re-planned (attempt a = 0, 1, 2, ...): a fresh generator (seeded from the plan
+   seed, the UAV and a), warm starts from its current path and from a terrain-clearing seed
+   (:func:`terrain_seed`), (1 + a) x the priority pass's iterations (at least 50), and a *graded* objective: the
+   paper's fitness plus ``P_tr`` x the depth below the required terrain clearance / 100 m plus
+   ``P_co`` x the intrusion into d_safe / d_safe. (Eq. 5's epsilon and Eq. 7's counts are flat:
+   a path deep in a mountain costs what a grazing one costs, so the swarm has no direction out.)
+   The new path is kept when its graded score is lower.
+3. If the UAV is still infeasible because of another UAV, that UAV yields (PBS-style: the pair's
+   priority is swapped): it is re-planned against everyone, the blocked UAV's path fixed, and its
+   new path kept only if it is feasible itself.
+4. The UAVs a change may affect (those the old or new path conflicted with) are judged again;
+   new conflicts are queued. It stops when no UAV is infeasible, every attempt is spent, or the
+   objective evaluations reach the budget (a count, never wall time: plans stay reproducible; no
+   run starts beyond it, the last may end past it). Every UAV of the final plan is judged again.
+
+Measured on generated 30-UAV scenarios (docs/results-planning.md, issue #24): re-planning with a
+fresh generator alone repaired 1 of 14 infeasible UAVs, 5 waypoints instead of 3 none, twice the
+iterations 1, the terrain seed 3, the graded objective 6: the graded objective and the warm starts
+are kept. A plan whose priority pass is feasible is not touched (bit-identical to no repair).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarm_planner.mission.evaluation import CostBreakdown, MissionContext, PathCost
+
+TERRAIN_DEPTH_UNIT = 100.0  # m of depth below the required clearance that cost one terrain penalty
+MAX_ATTEMPTS = 3  # repair runs per UAV (its own), besides the runs in which it yields to another
+MIN_REPAIR_ITERATIONS = 50  # a repair run's iterations: (1 + attempt) x max(the pass's, this)
+
+
+def graded_score(cost: CostBreakdown | PathCost, context: MissionContext) -> Any:
+    """The repair's objective: fitness + P_tr x terrain depth / 100 m + P_co x d_safe intrusion / d_safe."""
+    intrusion = np.maximum(context.safety.uav - np.asarray(cost.min_uav_separation), 0.0) / context.safety.uav
+    return (cost.fitness + context.cost.terrain_penalty * np.asarray(cost.terrain_depth) / TERRAIN_DEPTH_UNIT
+            + context.cost.collision_penalty * intrusion)
+
+
+def terrain_seed(start: NDArray[np.float64], goal: NDArray[np.float64], n_waypoints: int,
+                 context: MissionContext, samples: int = 400) -> NDArray[np.float64]:
+    """A path (K + 2, 3) on the straight ground track whose waypoints ride over the terrain.
+
+    The clearance needed along the track (terrain + safety.terrain + 100 m outside the take-off and
+    landing zones) is spread at 0.9 x the climb limit (the lowest altitude profile that a climb-limited
+    flight can hold above it), each waypoint takes the highest value over its two legs (so the
+    straight legs between waypoints stay above the profile), capped at the altitude limit.
+    """
+    fractions = np.linspace(0.0, 1.0, samples)
+    track = start + fractions[:, None] * (goal - start)
+    along = np.linalg.norm(goal[:2] - start[:2]) * fractions
+    zone = (along <= context.safety.takeoff_radius) | (along[-1] - along <= context.safety.takeoff_radius)
+    needed = context.terrain.height(track[:, 0], track[:, 1]) + np.where(zone, 0.0, context.safety.terrain + 100.0)
+    slope = 0.9 * np.tan(context.constraints.max_climb_angle)
+    profile = np.max(needed[None] - slope * np.abs(along[:, None] - along[None]), axis=1)
+    marks = np.linspace(0.0, 1.0, n_waypoints + 2)
+    windows = (fractions[None] >= marks[:-2, None]) & (fractions[None] <= marks[2:, None])  # (K, samples)
+    heights = np.where(windows, np.maximum(profile, track[:, 2])[None], -np.inf).max(axis=1)
+    waypoints = start + marks[1:-1, None] * (goal - start)
+    waypoints[:, 2] = np.minimum(heights, context.constraints.max_altitude)
+    return np.vstack([start, waypoints, goal])
+
+
+@dataclass(frozen=True)
+class RepairStep:
+    """One repair run: which UAV, why (``own``: it was infeasible; ``yield``: for ``for_uav``), the
+    attempt, its objective evaluations, whether its path was kept and the UAV's feasibility after."""
+
+    uav_id: int
+    reason: str
+    for_uav: int
+    attempt: int
+    evaluations: int
+    kept: bool
+    feasible: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
+class RepairReport:
+    """What the repair phase did: its budget and use (objective evaluations), the UAVs infeasible before
+    (against every other UAV) and after, and every run."""
+
+    budget: int
+    evaluations: int
+    infeasible_before: tuple[int, ...]
+    infeasible_after: tuple[int, ...]
+    steps: tuple[RepairStep, ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"budget": self.budget, "evaluations": self.evaluations,
+                "infeasible_before": list(self.infeasible_before), "infeasible_after": list(self.infeasible_after),
+                "steps": [step.as_dict() for step in self.steps]}
+
+
+Judge = Callable[[int, Sequence[NDArray[np.float64]]], PathCost]  # (index, every path) -> its cost
+Replan = Callable[[int, Sequence[NDArray[np.float64]], int], tuple[NDArray[np.float64], int]]  # -> (path, nfev)
+Score = Callable[[PathCost], float]
+
+
+class _Repair:
+    """The state of one repair (see :func:`repair`)."""
+
+    def __init__(self, paths: Sequence[NDArray[np.float64]], ids: Sequence[int], judge: Judge, replan: Replan,
+                 score: Score, budget: int) -> None:
+        self.paths, self.ids, self.judge, self.replan, self.score, self.budget = list(paths), ids, judge, replan, \
+            score, budget
+        self.index_of = {int(uav): k for k, uav in enumerate(ids)}
+        self.costs = [judge(k, self.paths) for k in range(len(self.paths))]
+        self.queue = deque(k for k, cost in enumerate(self.costs) if not cost.feasible)
+        self.attempts, self.yields = [0] * len(self.paths), [0] * len(self.paths)
+        self.used, self.steps = 0, list[RepairStep]()
+
+    def infeasible(self) -> tuple[int, ...]:
+        return tuple(int(self.ids[k]) for k, cost in enumerate(self.costs) if not cost.feasible)
+
+    def partners(self, cost: PathCost) -> set[int]:
+        """Indices of the planned UAVs that ``cost``'s diagnosis names in a separation violation."""
+        named = {v.other for v in cost.violations if v.kind == "separation"}
+        return {self.index_of[uav] for uav in named if uav in self.index_of}
+
+    def rejudge(self, indices: set[int]) -> None:
+        for k in sorted(indices):
+            self.costs[k] = self.judge(k, self.paths)
+            if not self.costs[k].feasible and k not in self.queue:
+                self.queue.append(k)
+
+    def try_path(self, k: int, attempt: int) -> tuple[PathCost, list[NDArray[np.float64]], int]:
+        candidate, evaluations = self.replan(k, self.paths, attempt)
+        self.used += evaluations
+        trial = [*self.paths[:k], candidate, *self.paths[k + 1:]]
+        return self.judge(k, trial), trial, evaluations
+
+    def own(self, k: int) -> None:
+        """Re-plan infeasible UAV k; keep the path if its graded score is lower."""
+        attempt, self.attempts[k] = self.attempts[k], self.attempts[k] + 1
+        fresh, trial, evaluations = self.try_path(k, attempt)
+        kept = self.score(fresh) < self.score(self.costs[k])
+        affected = self.partners(self.costs[k])
+        if kept:
+            self.paths, self.costs[k] = trial, fresh
+            affected |= self.partners(fresh)
+        self.steps.append(RepairStep(int(self.ids[k]), "own", -1, attempt, evaluations, kept, self.costs[k].feasible))
+        self.rejudge(affected - {k})
+
+    def give_way(self, partner: int, k: int) -> None:
+        """Re-plan ``partner`` around k's path (the pair's priority swapped); keep it only if it is feasible."""
+        attempt, self.yields[partner] = MAX_ATTEMPTS + self.yields[partner], self.yields[partner] + 1
+        fresh, trial, evaluations = self.try_path(partner, attempt)
+        if fresh.feasible:
+            self.paths, self.costs[partner] = trial, fresh
+            self.rejudge(self.partners(fresh) | {k})
+        self.steps.append(RepairStep(int(self.ids[partner]), "yield", int(self.ids[k]), attempt - MAX_ATTEMPTS,
+                                     evaluations, fresh.feasible, self.costs[partner].feasible))
+
+    def run(self) -> None:
+        while self.queue and self.used < self.budget:
+            k = self.queue.popleft()
+            if self.costs[k].feasible or self.attempts[k] >= MAX_ATTEMPTS:
+                continue
+            self.own(k)
+            for partner in sorted(self.partners(self.costs[k])) if not self.costs[k].feasible else ():
+                if self.used < self.budget and self.yields[partner] < MAX_ATTEMPTS:
+                    self.give_way(partner, k)
+            if not self.costs[k].feasible and k not in self.queue:
+                self.queue.append(k)
+
+
+def repair(paths: Sequence[NDArray[np.float64]], ids: Sequence[int], judge: Judge, replan: Replan, score: Score,
+           budget: int) -> tuple[list[NDArray[np.float64]], list[PathCost], RepairReport]:
+    """Repair the plan ``paths`` (in priority order, UAV ``ids``) as the module docstring describes.
+
+    ``judge(i, paths)``: UAV i's cost against every other path (its diagnosis filled when infeasible);
+    ``replan(i, paths, attempt)``: a new path for UAV i and the evaluations it took (attempts >=
+    MAX_ATTEMPTS are its runs giving way to another UAV). Returns the paths, every UAV's final cost
+    and the report.
+    """
+    state = _Repair(paths, ids, judge, replan, score, budget)
+    before = state.infeasible()
+    state.run()
+    state.costs = [judge(k, state.paths) for k in range(len(state.paths))]  # the final plan, every UAV judged again
+    return state.paths, state.costs, RepairReport(int(budget), state.used, before, state.infeasible(),
+                                                  tuple(state.steps))
