@@ -69,7 +69,8 @@ def test_the_first_plan_waits_for_every_state_until_the_start_up_wait_ends():
     assert job is not None and not policy.waiting_for_states and policy.running
     assert (job.plan_id, job.reason, job.replanned, job.start_time, job.whole) == (0, "initial", tuple(IDS), 0.0, True)
     kwargs = job.kwargs
-    assert kwargs["max_iter"] == PARAMETERS["max_iterations"].default and kwargs["attempts"] == 3
+    assert kwargs["max_iter"] == PARAMETERS["max_iterations"].default and kwargs["attempts"] == 1
+    assert kwargs["repair_budget"] == PARAMETERS["repair_budget"].default > 0
     assert kwargs["dynamic_obstacles"] is None and kwargs["initial_paths"] is None and kwargs["others"] == []
     assert kwargs["start_time"] == 0.0 and np.array_equal(kwargs["starts"], SCENARIO.starts)
     assert kwargs["scenario"].safety.uav == SCENARIO.safety.uav + 100.0 and kwargs["options"] is None

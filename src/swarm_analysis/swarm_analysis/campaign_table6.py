@@ -28,8 +28,15 @@ from matplotlib.figure import Figure
 from scipy.stats import wilcoxon
 
 from swarm_analysis import figures
-from swarm_bringup.cli_args import integer_at_least
-from swarm_planner.mission import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, DEFAULT_WAYPOINTS, SwarmPlan, plan_swarm
+from swarm_bringup.cli_args import integer_at_least, non_negative_float
+from swarm_planner.mission import (
+    DEFAULT_ITERATIONS,
+    DEFAULT_PARTICLES,
+    DEFAULT_REPAIR_BUDGET,
+    DEFAULT_WAYPOINTS,
+    SwarmPlan,
+    plan_swarm,
+)
 from swarm_planner.mission.encoding import ENCODINGS
 from swarm_planner.optim import METHOD_NAMES, METHODS, parse_options
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
@@ -43,6 +50,8 @@ METRICS: dict[str, tuple[str, bool]] = {
     "constraint_penalty": ("Constraint penalty", True),
     "total_fitness": ("Total fitness F (Eq. 3)", True),
     "feasible": ("Feasible fraction", False),
+    "feasible_uavs": ("Feasible UAVs", False),
+    "repair_evaluations": ("Repair evaluations", True),
     "wall_time_s": ("Planning wall time (s)", True),
     "cpu_time_s": ("Planning CPU time (s)", True),
 }
@@ -85,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help=f"particles per UAV (default {DEFAULT_PARTICLES})")
     parser.add_argument("--waypoints", type=integer_at_least(1), default=DEFAULT_WAYPOINTS,
                         help=f"free waypoints per path (default {DEFAULT_WAYPOINTS})")
+    parser.add_argument("--repair-budget", type=non_negative_float, default=DEFAULT_REPAIR_BUDGET, metavar="X",
+                        help="repair evaluations at most, as a multiple of the priority pass's (default "
+                             f"{DEFAULT_REPAIR_BUDGET:g}; 0: the priority pass alone, as before issue #24)")
     parser.add_argument("--encoding", choices=sorted(ENCODINGS), default="line",
                         help="decision-vector encoding of the waypoints (default line)")
     parser.add_argument("--options", action="append", default=[], type=_method_options, metavar="METHOD:K=V,...",
@@ -117,6 +129,8 @@ def run_metrics(plan: SwarmPlan, cpu_time: float) -> dict[str, float]:
         "constraint_penalty": plan.total("constraint_penalty"),
         "total_fitness": plan.total_fitness,
         "feasible": float(plan.feasible),
+        "feasible_uavs": float(sum(uav.feasible for uav in plan.uavs)),
+        "repair_evaluations": float(0 if plan.repair is None else plan.repair.evaluations),
         "wall_time_s": plan.wall_time,
         "cpu_time_s": cpu_time,
     }
@@ -309,7 +323,7 @@ def main(argv: list[str] | None = None) -> int:
             began = time.process_time()
             plan = plan_swarm(scenario, method=algorithm, seed=seed, n_waypoints=args.waypoints,
                               n_particles=args.particles, max_iter=args.iterations, encoding=args.encoding,
-                              options=dict(args.options).get(algorithm))
+                              options=dict(args.options).get(algorithm), repair_budget=args.repair_budget)
             plans[algorithm][seed] = plan
             metrics = run_metrics(plan, time.process_time() - began)
             for metric, value in metrics.items():

@@ -92,6 +92,7 @@ class PlanInputs:
     others: list[TimedPath]
     replanned: list[int]
     initial_paths: list[NDArray[np.float64]] | None = None  # warm start: the UAVs' current remaining paths
+    other_ids: list[int] | None = None  # the UAV id of each of ``others``
 
 
 def with_margin(scenario: Scenario, margin: float) -> Scenario:
@@ -115,10 +116,11 @@ def replan_inputs(previous: SwarmPlan, uav_ids: Sequence[int], start_time: float
     current_paths = [np.vstack([starts[k], timed[row].waypoints[timed[row].times > start_time]])
                      for k, row in enumerate(rows)]
     others = [timed[row] for row in range(len(timed)) if row not in rows]
+    other_ids = [planned_ids[row] for row in range(len(timed)) if row not in rows]
     ids = [int(uav_id) for uav_id in scenario.uav_ids]
     goals = scenario.goals[[ids.index(i) for i in replanned]]
     replanning = replace(planning, uav_ids=np.array(replanned), starts=starts, goals=goals)
-    return PlanInputs(replanning, starts, others, replanned, current_paths)
+    return PlanInputs(replanning, starts, others, replanned, current_paths, other_ids)
 
 
 def takeover_inputs(states: Sequence[HeardState], start_time: float, scenario: Scenario,
@@ -131,7 +133,8 @@ def takeover_inputs(states: Sequence[HeardState], start_time: float, scenario: S
     parked = [TimedPath(np.repeat(scenario.goals[k:k + 1], 2, axis=0), np.array([0.0, PARKED_UNTIL]))
               for k in range(len(states)) if k not in flying]
     taken = replace(planning, uav_ids=scenario.uav_ids[flying], starts=starts, goals=scenario.goals[flying])
-    return PlanInputs(taken, starts, parked, [int(scenario.uav_ids[k]) for k in flying])
+    return PlanInputs(taken, starts, parked, [int(scenario.uav_ids[k]) for k in flying],
+                      other_ids=[int(scenario.uav_ids[k]) for k in range(len(states)) if k not in flying])
 
 
 def merged_plan(previous: SwarmPlan, result: PlanResult) -> SwarmPlan:

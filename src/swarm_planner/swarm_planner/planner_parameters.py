@@ -8,7 +8,14 @@ from typing import Any
 
 from swarm_node.parameters import Parameter, table
 from swarm_node.parameters import parameter_error as spec_error
-from swarm_planner.mission import DEFAULT_ITERATIONS, DEFAULT_PARTICLES, PLANNERS
+from swarm_planner.mission import (
+    DEFAULT_ATTEMPTS,
+    DEFAULT_ITERATIONS,
+    DEFAULT_PARTICLES,
+    DEFAULT_REPAIR_BUDGET,
+    DEFAULT_WAYPOINTS,
+    PLANNERS,
+)
 from swarm_planner.optim import METHODS, parse_options
 from world_sim.world_parameters import STEPPING
 
@@ -16,9 +23,6 @@ from world_sim.world_parameters import STEPPING
 # power form |V|^(β·a) drifts by up to 1 per component, as wide as the box of the waypoint offsets, and its
 # scenario-2 replans came late and unsafe (README, Table 6).
 OPTIONS = {"fovppso": "inertia=scaled,beta_rule=shortfall"}
-# The node plans with 4 free waypoints per path (every run and the recorded goldens fly with 4); the offline
-# campaigns' mission.DEFAULT_WAYPOINTS is 3. One planning budget for both is issue #24's.
-NODE_WAYPOINTS = 4
 
 _POSITIVE: dict[str, Any] = {"minimum": 0.0, "open_minimum": True}  # "> 0"
 
@@ -26,11 +30,14 @@ PARAMETERS = table((
     Parameter("scenario", "", "Path of the scenario YAML", read_only=True),
     Parameter("algorithm", "fovppso", f"Planner: one of {', '.join(PLANNERS)}", choices=PLANNERS),
     Parameter("seed", 0, "Seed of the optimizer (>= 0)", minimum=0),
-    Parameter("n_waypoints", NODE_WAYPOINTS, "Free waypoints per path (>= 1)", minimum=1),
+    Parameter("n_waypoints", DEFAULT_WAYPOINTS, "Free waypoints per path (>= 1)", minimum=1),
     Parameter("n_particles", DEFAULT_PARTICLES, "Particles per UAV (>= 2)", minimum=2),
     Parameter("max_iterations", DEFAULT_ITERATIONS, "Optimizer iterations per UAV (>= 1)", minimum=1),
     Parameter("replan_iterations", 60, "Optimizer iterations per UAV when replanning (>= 1)", minimum=1),
-    Parameter("attempts", 3, "Optimizer runs per UAV at most, until its path is feasible (>= 1)", minimum=1),
+    Parameter("attempts", DEFAULT_ATTEMPTS, "Optimizer runs per UAV at most in the priority pass, until its path "
+              "is feasible (>= 1)", minimum=1),
+    Parameter("repair_budget", DEFAULT_REPAIR_BUDGET, "Objective evaluations of the repair phase after the priority "
+              "pass at most, as a multiple of the pass's (>= 0; 0: no repair); plans and replans", minimum=0.0),
     Parameter("replan_attempts", 1, "Optimizer runs per UAV at most when replanning (>= 1): a late plan is worse "
               "than a slightly worse one", minimum=1),
     Parameter("replan_on_threat", True, "Replan when the observed moving obstacle threatens the plan"),

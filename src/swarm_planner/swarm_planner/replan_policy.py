@@ -334,7 +334,8 @@ class ReplanPolicy:
             start_time=start_time, others=inputs.others,
             attempts=int(params["replan_attempts" if replanning else "attempts"]),
             dynamic_obstacles=(obstacles or self.observed) if replanning else None,
-            initial_paths=inputs.initial_paths,
+            initial_paths=inputs.initial_paths, other_ids=inputs.other_ids,
+            repair_budget=float(params["repair_budget"]),
             options=None if algorithm not in METHODS else parse_options(algorithm, params[f"{algorithm}_options"]))
         return PlanJob(self.plan_id, reason, tuple(inputs.replanned), start_time, whole,
                        int(params["progress_stride"]), kwargs)

@@ -6,6 +6,7 @@ Without NAME (or when the first argument is an option) it runs the paper's Table
 * ``optimizers``  — swarm_analysis.campaign_table1: the Table 1 campaign on F1–F13 (default).
 * ``throughput``  — swarm_analysis.bench.throughput: optimizer wall time against a bare numpy PSO loop.
 * ``planner``     — swarm_analysis.bench.planner: wall time of one 9-UAV plan, vectorized fitness call.
+* ``plan-scale``  — swarm_analysis.bench.plan_scale: feasibility and plan time against N and pattern.
 * ``runtime``     — swarm_analysis.bench.runtime: achieved real-time factor, CPU per agent, latency.
 * ``degradation`` — swarm_analysis.bench.degradation: formation error / mission vs loss and delay.
 * ``formation``   — swarm_analysis.bench.formation: controller ablation under disturbances, loss and delay.
@@ -24,6 +25,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "optimizers": ("swarm_analysis.campaign_table1", "paper Table 1 campaign on F1-F13 (the default)"),
     "throughput": ("swarm_analysis.bench.throughput", "optimizer wall time vs a bare numpy PSO loop"),
     "planner": ("swarm_analysis.bench.planner", "wall time of one 9-UAV plan per algorithm and scenario"),
+    "plan-scale": ("swarm_analysis.bench.plan_scale", "feasibility and plan time vs N and pattern (generated)"),
     "runtime": ("swarm_analysis.bench.runtime", "real-time factor, CPU per agent, state->command latency"),
     "degradation": ("swarm_analysis.bench.degradation", "formation/mission under message loss and delay"),
     "formation": ("swarm_analysis.bench.formation", "formation controller ablation: consensus on/off/leader-only"),

@@ -5,8 +5,10 @@ from swarm_planner.mission.constraints import ConstraintViolations, climb_angles
 from swarm_planner.mission.encoding import WaypointEncoding
 from swarm_planner.mission.evaluation import CostBreakdown, MissionContext, PathCost, evaluate_paths
 from swarm_planner.mission.planning import (
+    DEFAULT_ATTEMPTS,
     DEFAULT_ITERATIONS,
     DEFAULT_PARTICLES,
+    DEFAULT_REPAIR_BUDGET,
     DEFAULT_WAYPOINTS,
     PLANNERS,
     ConvergenceHistory,
@@ -17,8 +19,10 @@ from swarm_planner.mission.planning import (
 from swarm_planner.mission.timing import PathBundle, TimedPath, leg_lengths, sample_legs, sample_times, waypoint_times
 
 __all__ = [
+    "DEFAULT_ATTEMPTS",
     "DEFAULT_ITERATIONS",
     "DEFAULT_PARTICLES",
+    "DEFAULT_REPAIR_BUDGET",
     "DEFAULT_WAYPOINTS",
     "PLANNERS",
     "ConstraintViolations",

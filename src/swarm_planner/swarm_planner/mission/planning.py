@@ -53,6 +53,7 @@ from world_sim.scenario import Scenario
 DEFAULT_WAYPOINTS = 3
 DEFAULT_PARTICLES = 40
 DEFAULT_ITERATIONS = 150
+DEFAULT_ATTEMPTS = 1  # optimizer runs per UAV in the priority pass (the repair phase does the rest)
 DEFAULT_REPAIR_BUDGET = 1.0  # repair evaluations at most, as a multiple of the priority pass's
 REPAIR_STREAM = 24  # the repair's generators: default_rng([seed, REPAIR_STREAM, UAV index, attempt])
 
@@ -219,7 +220,7 @@ def plan_swarm(
     options: Mapping[str, Any] | None = None,
     encoding: str = "line",
     others: Sequence[TimedPath] = (),
-    attempts: int = 1,
+    attempts: int = DEFAULT_ATTEMPTS,
     initial_paths: Sequence[ArrayLike] | None = None,
     other_ids: Sequence[int] | None = None,
     repair_budget: float = DEFAULT_REPAIR_BUDGET,

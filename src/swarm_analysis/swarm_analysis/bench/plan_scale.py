@@ -1,0 +1,85 @@
+"""Planning at scale (issue #24): feasibility and plan time against N and pattern, with and without repair.
+
+    ./scripts/swarm bench plan-scale --cases line:30:30:0,crossing:30:30:0 [--repair-budget X ...] --out F.json
+
+Each case ``pattern:N:size_km:seed`` is generated (swarm_analysis.scenario_generator, with its feasible
+witness) and planned once per repair budget with FO-VPPSO at the default planning budget
+(mission.DEFAULT_*: 3 waypoints, 40 particles x 150 iterations, 1 attempt) and the planner node's
+FO-VPPSO options and 100 m safety margin. Printed and written: feasible UAVs, plan wall and CPU
+time, per-UAV time, the repair's evaluations, the infeasible UAVs' first violation, and a
+machine-speed calibration (a bare numpy PSO loop, bench.throughput.floor_pso, best of 3) taken
+before and after every case, so figures of one sitting compare.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from swarm_analysis.bench.throughput import best_time, floor_pso
+from swarm_analysis.provenance import code_state
+from swarm_analysis.scenario_generator import PATTERNS, generate_scenario
+from swarm_planner.mission import DEFAULT_REPAIR_BUDGET, plan_swarm
+from swarm_planner.optim import parse_options
+from swarm_planner.plan_jobs import with_margin
+from swarm_planner.planner_parameters import PARAMETERS
+from world_sim.scenario import parse_scenario
+
+
+def calibration() -> float:
+    """s of a fixed numpy PSO loop (30-D, 40 particles, 200 iterations), best of 3."""
+    return best_time(lambda: floor_pso(30, 40, 200, 0), 3)
+
+
+def parse_case(text: str) -> tuple[str, int, float, int]:
+    pattern, uavs, size, seed = text.split(":")
+    if pattern not in PATTERNS:
+        raise argparse.ArgumentTypeError(f"pattern must be one of {', '.join(PATTERNS)}, got {pattern!r}")
+    return pattern, int(uavs), float(size), int(seed)
+
+
+def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float) -> dict[str, Any]:
+    """Generate and plan one case; its figures."""
+    generated = generate_scenario(uavs, seed, size, pattern=pattern)
+    scenario = with_margin(parse_scenario(generated.scenario, "generated"), float(PARAMETERS["safety_margin"].default))
+    options = parse_options("fovppso", str(PARAMETERS["fovppso_options"].default))
+    cpu = time.process_time()
+    plan = plan_swarm(scenario, method="fovppso", seed=seed, options=options, repair_budget=budget)
+    cpu = time.process_time() - cpu
+    infeasible = [uav for uav in plan.uavs if not uav.feasible]
+    repaired = plan.repair.evaluations if plan.repair else 0
+    return {"pattern": pattern, "uavs": uavs, "size_km": size, "seed": seed, "repair_budget": budget,
+            "feasible_uavs": len(plan.uavs) - len(infeasible), "wall_s": plan.wall_time, "cpu_s": cpu,
+            "wall_per_uav_s": plan.wall_time / uavs,
+            "priority_evaluations": sum(uav.nfev for uav in plan.uavs) - repaired, "repair_evaluations": repaired,
+            "infeasible_before_repair": len(plan.repair.infeasible_before) if plan.repair else len(infeasible),
+            "first_violations": {str(uav.uav_id): uav.cost.violations[0].describe() for uav in infeasible
+                                 if uav.cost.violations}}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="./scripts/swarm bench plan-scale", description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", type=lambda text: [parse_case(c) for c in text.split(",")], required=True,
+                        help="comma-separated pattern:N:size_km:seed")
+    parser.add_argument("--repair-budget", type=float, action="append", default=None,
+                        help=f"repair budgets to compare (repeatable; default {DEFAULT_REPAIR_BUDGET:g})")
+    parser.add_argument("--out", type=Path, required=True, help="JSON file to write")
+    args = parser.parse_args(argv)
+    budgets = args.repair_budget or [DEFAULT_REPAIR_BUDGET]
+    rows = []
+    print(f"{'case':<26}{'repair':>7}{'feasible':>10}{'wall s':>9}{'s/UAV':>8}{'repair ev':>11}{'calib ms':>10}")
+    for pattern, uavs, size, seed in args.cases:
+        for budget in budgets:
+            before = calibration()
+            row = run_case(pattern, uavs, size, seed, budget)
+            row["calibration_s"] = [before, calibration()]
+            rows.append(row)
+            print(f"{pattern}:{uavs}:{size:g}:{seed:<13}{budget:>7g}{row['feasible_uavs']:>5}/{uavs:<4}"
+                  f"{row['wall_s']:>9.1f}{row['wall_per_uav_s']:>8.2f}{row['repair_evaluations']:>11}"
+                  f"{1e3 * before:>10.0f}", flush=True)
+            args.out.parent.mkdir(parents=True, exist_ok=True)
+            args.out.write_text(json.dumps({"code": code_state(), "rows": rows}, indent=2))
+    return 0
