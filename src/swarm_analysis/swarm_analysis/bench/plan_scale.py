@@ -14,6 +14,7 @@ before and after every case, so figures of one sitting compare.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import time
 from pathlib import Path
@@ -41,17 +42,20 @@ def parse_case(text: str) -> tuple[str, int, float, int]:
     return pattern, int(uavs), float(size), int(seed)
 
 
-def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float) -> dict[str, Any]:
-    """Generate and plan one case; its figures."""
+def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float, length_unit: str = "km",
+             algorithm: str = "fovppso") -> dict[str, Any]:
+    """Generate and plan one case with ``algorithm`` (f_LE in ``length_unit``); its figures."""
     generated = generate_scenario(uavs, seed, size, pattern=pattern)
+    generated.scenario["cost"]["length_unit"] = length_unit
     scenario = with_margin(parse_scenario(generated.scenario, "generated"), float(PARAMETERS["safety_margin"].default))
-    options = parse_options("fovppso", str(PARAMETERS["fovppso_options"].default))
+    options = parse_options(algorithm, str(PARAMETERS[f"{algorithm}_options"].default))
     cpu = time.process_time()
-    plan = plan_swarm(scenario, method="fovppso", seed=seed, options=options, repair_budget=budget)
+    plan = plan_swarm(scenario, method=algorithm, seed=seed, options=options, repair_budget=budget)
     cpu = time.process_time() - cpu
     infeasible = [uav for uav in plan.uavs if not uav.feasible]
     repaired = plan.repair.evaluations if plan.repair else 0
-    return {"pattern": pattern, "uavs": uavs, "size_km": size, "seed": seed, "repair_budget": budget,
+    return {"algorithm": algorithm, "pattern": pattern, "uavs": uavs, "size_km": size, "seed": seed,
+            "repair_budget": budget, "length_cost_unit": length_unit,
             "feasible_uavs": len(plan.uavs) - len(infeasible), "wall_s": plan.wall_time, "cpu_s": cpu,
             "wall_per_uav_s": plan.wall_time / uavs,
             "priority_evaluations": sum(uav.nfev for uav in plan.uavs) - repaired, "repair_evaluations": repaired,
@@ -66,20 +70,25 @@ def main(argv: list[str] | None = None) -> int:
                         help="comma-separated pattern:N:size_km:seed")
     parser.add_argument("--repair-budget", type=float, action="append", default=None,
                         help=f"repair budgets to compare (repeatable; default {DEFAULT_REPAIR_BUDGET:g})")
+    parser.add_argument("--algorithms", type=lambda text: text.split(","), default=["fovppso"],
+                        help="comma-separated optimizers of swarm_planner.optim (default fovppso)")
+    parser.add_argument("--length-cost-unit", choices=("km", "m"), default="km",
+                        help="f_LE's unit (the generator's km; m: as generated scenarios were before issue #24)")
     parser.add_argument("--out", type=Path, required=True, help="JSON file to write")
     args = parser.parse_args(argv)
     budgets = args.repair_budget or [DEFAULT_REPAIR_BUDGET]
     rows = []
-    print(f"{'case':<26}{'repair':>7}{'feasible':>10}{'wall s':>9}{'s/UAV':>8}{'repair ev':>11}{'calib ms':>10}")
-    for pattern, uavs, size, seed in args.cases:
-        for budget in budgets:
-            before = calibration()
-            row = run_case(pattern, uavs, size, seed, budget)
-            row["calibration_s"] = [before, calibration()]
-            rows.append(row)
-            print(f"{pattern}:{uavs}:{size:g}:{seed:<13}{budget:>7g}{row['feasible_uavs']:>5}/{uavs:<4}"
-                  f"{row['wall_s']:>9.1f}{row['wall_per_uav_s']:>8.2f}{row['repair_evaluations']:>11}"
-                  f"{1e3 * before:>10.0f}", flush=True)
-            args.out.parent.mkdir(parents=True, exist_ok=True)
-            args.out.write_text(json.dumps({"code": code_state(), "rows": rows}, indent=2))
+    print(f"{'algorithm':<10}{'case':<26}{'repair':>7}{'feasible':>10}{'wall s':>9}{'s/UAV':>8}{'repair ev':>11}"
+          f"{'calib ms':>10}")
+    for (pattern, uavs, size, seed), algorithm, budget in itertools.product(args.cases, args.algorithms, budgets):
+        before = calibration()
+        row = run_case(pattern, uavs, size, seed, budget, args.length_cost_unit, algorithm)
+        row["calibration_s"] = [before, calibration()]
+        rows.append(row)
+        case = f"{pattern}:{uavs}:{size:g}:{seed}"
+        print(f"{algorithm:<10}{case:<26}{budget:>7g}{row['feasible_uavs']:>5}/{uavs:<4}"
+              f"{row['wall_s']:>9.1f}{row['wall_per_uav_s']:>8.2f}{row['repair_evaluations']:>11}"
+              f"{1e3 * before:>10.0f}", flush=True)
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"code": code_state(), "rows": rows}, indent=2))
     return 0
