@@ -23,11 +23,12 @@ from typing import Any
 from swarm_analysis.bench.throughput import best_time, floor_pso
 from swarm_analysis.provenance import code_state
 from swarm_analysis.scenario_generator import PATTERNS, generate_scenario
-from swarm_planner.mission import DEFAULT_REPAIR_BUDGET, plan_swarm
+from swarm_planner.mission import DEFAULT_REPAIR_BUDGET, SwarmPlan, plan_swarm
 from swarm_planner.optim import parse_options
-from swarm_planner.plan_jobs import with_margin
+from swarm_planner.plan_jobs import replan_inputs, with_margin
 from swarm_planner.planner_parameters import PARAMETERS
-from world_sim.scenario import parse_scenario
+from swarm_planner.replan_policy import MIN_REPLAN_LEAD
+from world_sim.scenario import Scenario, parse_scenario
 
 
 def calibration() -> float:
@@ -42,15 +43,34 @@ def parse_case(text: str) -> tuple[str, int, float, int]:
     return pattern, int(uavs), float(size), int(seed)
 
 
+def replan_time(plan: SwarmPlan, original: Scenario, planning: Scenario, count: int, options: Any) -> float:
+    """Wall s of the planner node's replan of the ``count`` UAVs in the middle of the swarm (priority order)
+    from a quarter of the first arrival time, against every other UAV's path (plan_jobs.replan_inputs)."""
+    middle = len(plan.uavs) // 2
+    ids = [uav.uav_id for uav in plan.uavs[max(0, middle - count // 2):][:count]]
+    start = 0.25 * min(uav.times[-1] for uav in plan.uavs)
+    inputs = replan_inputs(plan, ids, start, original, planning, MIN_REPLAN_LEAD)
+    assert inputs is not None
+    began = time.perf_counter()
+    plan_swarm(inputs.scenario, method=plan.method, seed=plan.seed + 1, starts=inputs.starts, start_time=start,
+               others=inputs.others, other_ids=inputs.other_ids, initial_paths=inputs.initial_paths,
+               max_iter=int(PARAMETERS["replan_iterations"].default),
+               attempts=int(PARAMETERS["replan_attempts"].default), options=options)
+    return time.perf_counter() - began
+
+
 def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float, length_unit: str = "km",
-             algorithm: str = "fovppso") -> dict[str, Any]:
-    """Generate and plan one case with ``algorithm`` (f_LE in ``length_unit``); its figures."""
+             algorithm: str = "fovppso", replan: int = 0, sizes: tuple[int, int, int] | None = None) -> dict[str, Any]:
+    """Generate and plan one case with ``algorithm`` (f_LE in ``length_unit``), then time a replan of
+    ``replan`` UAVs (0: none); ``sizes``: (waypoints, particles, iterations) instead of the defaults."""
     generated = generate_scenario(uavs, seed, size, pattern=pattern)
     generated.scenario["cost"]["length_unit"] = length_unit
-    scenario = with_margin(parse_scenario(generated.scenario, "generated"), float(PARAMETERS["safety_margin"].default))
+    original = parse_scenario(generated.scenario, "generated")
+    scenario = with_margin(original, float(PARAMETERS["safety_margin"].default))
     options = parse_options(algorithm, str(PARAMETERS[f"{algorithm}_options"].default))
     cpu = time.process_time()
-    plan = plan_swarm(scenario, method=algorithm, seed=seed, options=options, repair_budget=budget)
+    budget_of = {} if sizes is None else dict(zip(("n_waypoints", "n_particles", "max_iter"), sizes, strict=True))
+    plan = plan_swarm(scenario, method=algorithm, seed=seed, options=options, repair_budget=budget, **budget_of)
     cpu = time.process_time() - cpu
     infeasible = [uav for uav in plan.uavs if not uav.feasible]
     repaired = plan.repair.evaluations if plan.repair else 0
@@ -61,7 +81,9 @@ def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float, len
             "priority_evaluations": sum(uav.nfev for uav in plan.uavs) - repaired, "repair_evaluations": repaired,
             "infeasible_before_repair": len(plan.repair.infeasible_before) if plan.repair else len(infeasible),
             "first_violations": {str(uav.uav_id): uav.cost.violations[0].describe() for uav in infeasible
-                                 if uav.cost.violations}}
+                                 if uav.cost.violations},
+            "replanned_uavs": replan, "replan_wall_s": replan_time(plan, original, scenario, replan, options)
+            if replan else None}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -72,6 +94,11 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"repair budgets to compare (repeatable; default {DEFAULT_REPAIR_BUDGET:g})")
     parser.add_argument("--algorithms", type=lambda text: text.split(","), default=["fovppso"],
                         help="comma-separated optimizers of swarm_planner.optim (default fovppso)")
+    parser.add_argument("--replan", type=int, default=0, metavar="K",
+                        help="also time a replan of K UAVs in the middle of the swarm (the node's replan budget)")
+    parser.add_argument("--budget", type=lambda text: tuple(int(v) for v in text.split("x")), default=None,
+                        metavar="KxPxT", help="waypoints x particles x iterations per UAV instead of the default "
+                        "planning budget (e.g. 1x20x20: the runtime benchmark's light planner)")
     parser.add_argument("--length-cost-unit", choices=("km", "m"), default="km",
                         help="f_LE's unit (the generator's km; m: as generated scenarios were before issue #24)")
     parser.add_argument("--out", type=Path, required=True, help="JSON file to write")
@@ -82,13 +109,15 @@ def main(argv: list[str] | None = None) -> int:
           f"{'calib ms':>10}")
     for (pattern, uavs, size, seed), algorithm, budget in itertools.product(args.cases, args.algorithms, budgets):
         before = calibration()
-        row = run_case(pattern, uavs, size, seed, budget, args.length_cost_unit, algorithm)
+        row = run_case(pattern, uavs, size, seed, budget, args.length_cost_unit, algorithm, args.replan,
+                       args.budget)
+        row["budget"] = args.budget
         row["calibration_s"] = [before, calibration()]
         rows.append(row)
         case = f"{pattern}:{uavs}:{size:g}:{seed}"
         print(f"{algorithm:<10}{case:<26}{budget:>7g}{row['feasible_uavs']:>5}/{uavs:<4}"
               f"{row['wall_s']:>9.1f}{row['wall_per_uav_s']:>8.2f}{row['repair_evaluations']:>11}"
-              f"{1e3 * before:>10.0f}", flush=True)
+              f"{1e3 * before:>10.0f}" + (f"  replan {row['replan_wall_s']:.1f} s" if args.replan else ""), flush=True)
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"code": code_state(), "rows": rows}, indent=2))
     return 0

@@ -23,10 +23,15 @@ conflicting part, and PBS, Ma et al. AAAI 2019, which searches over who yields t
    objective evaluations reach the budget (a count, never wall time: plans stay reproducible; no
    run starts beyond it, the last may end past it). Every UAV of the final plan is judged again.
 
-Measured on generated 30-UAV scenarios (docs/results-planning.md, issue #24): re-planning with a
-fresh generator alone repaired 1 of 14 infeasible UAVs, 5 waypoints instead of 3 none, twice the
-iterations 1, the terrain seed 3, the graded objective 6: the graded objective and the warm starts
-are kept. A plan whose priority pass is feasible is not touched (bit-identical to no repair).
+Levers measured on a 30-UAV scenario of the generator before issue #24 (seed 0, f_LE in m, 14 of
+30 UAVs infeasible, all through the terrain), each infeasible UAV re-planned once against all the
+others (FO-VPPSO, 40 x 150): a fresh generator alone repaired 1 of 14, 5 waypoints instead of 3
+none, 7 waypoints with the terrain seed none, twice the iterations 1, the terrain seed 3, the
+graded objective with a warm start 6. Kept: the graded objective, both warm starts, growing
+iterations, giving way; not kept: more waypoints (the plan keeps one K for every UAV). The whole
+phase took that plan from 16/30 to 24/30 feasible UAVs; the 6 left need a climb steeper than the
+limit on the straight track out of their start (a peak in the climb cone), which the generator now
+excludes. A plan whose priority pass is feasible is not touched (bit-identical to no repair).
 """
 
 from __future__ import annotations
