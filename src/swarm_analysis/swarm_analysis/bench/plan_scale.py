@@ -17,13 +17,29 @@ import argparse
 import itertools
 import json
 import time
+from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from swarm_analysis.bench.throughput import best_time, floor_pso
 from swarm_analysis.provenance import code_state
 from swarm_analysis.scenario_generator import PATTERNS, generate_scenario
-from swarm_planner.mission import DEFAULT_REPAIR_BUDGET, SwarmPlan, plan_swarm
+from swarm_planner.mission import (
+    DEFAULT_REPAIR_BUDGET,
+    DEFAULT_WAYPOINTS,
+    MissionContext,
+    SwarmPlan,
+    TimedPath,
+    evaluate_paths,
+    plan_swarm,
+    sample_legs,
+    sample_times,
+)
+from swarm_planner.mission.costs import uav_separation
+from swarm_planner.mission.encoding import LineOffsetEncoding
 from swarm_planner.optim import parse_options
 from swarm_planner.plan_jobs import replan_inputs, with_margin
 from swarm_planner.planner_parameters import PARAMETERS
@@ -59,6 +75,32 @@ def replan_time(plan: SwarmPlan, original: Scenario, planning: Scenario, count: 
     return time.perf_counter() - began
 
 
+def evaluation_profile(scenario: Scenario, repeats: int = 10) -> dict[str, dict[str, float]]:
+    """ms of one 40-particle objective evaluation of the middle UAV against every other UAV's straight path,
+    and of its terrain and separation parts, for particles near the line (late iterations, offsets 0.01)
+    and spread over the world (early, 0.3; in units of the flying range)."""
+    rng = np.random.default_rng(0)
+    middle = scenario.n_uavs // 2
+    coder = LineOffsetEncoding(scenario.starts[middle], scenario.goals[middle], DEFAULT_WAYPOINTS,
+                               scenario.flying_range)
+    others = [TimedPath.from_waypoints(coder.__class__(start, goal, DEFAULT_WAYPOINTS, scenario.flying_range)
+                                       .straight(), scenario.cruise_speed)
+              for k, (start, goal) in enumerate(zip(scenario.starts, scenario.goals, strict=True)) if k != middle]
+    context = MissionContext.from_scenario(scenario, others=others)
+    profile = {}
+    for label, spread in (("late", 0.01), ("early", 0.3)):
+        offsets = np.clip(rng.normal(0.0, spread, (40, coder.dimension)), coder.bounds[:, 0], coder.bounds[:, 1])
+        paths = coder.decode(offsets)
+        samples = sample_legs(paths, scenario.cost.samples_per_leg)
+        times = sample_times(paths, scenario.cost.samples_per_leg, scenario.cruise_speed)
+        parts: dict[str, Callable[[], object]] = {
+            "total": partial(evaluate_paths, paths, context),
+            "terrain": partial(scenario.terrain.clearance, samples),
+            "separation": partial(uav_separation, paths, samples, times, context.other_paths, scenario.safety.uav)}
+        profile[label] = {name: 1e3 * best_time(run, repeats) for name, run in parts.items()}
+    return profile
+
+
 def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float, length_unit: str = "km",
              algorithm: str = "fovppso", replan: int = 0, sizes: tuple[int, int, int] | None = None) -> dict[str, Any]:
     """Generate and plan one case with ``algorithm`` (f_LE in ``length_unit``), then time a replan of
@@ -82,6 +124,7 @@ def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float, len
             "infeasible_before_repair": len(plan.repair.infeasible_before) if plan.repair else len(infeasible),
             "first_violations": {str(uav.uav_id): uav.cost.violations[0].describe() for uav in infeasible
                                  if uav.cost.violations},
+            "evaluation_ms": evaluation_profile(scenario),
             "replanned_uavs": replan, "replan_wall_s": replan_time(plan, original, scenario, replan, options)
             if replan else None}
 

@@ -15,12 +15,14 @@ from numpy.typing import ArrayLike, NDArray
 
 @dataclass(frozen=True)
 class WaypointEncoding:
-    """Fixed start and goal (3,) m, K free waypoints inside flying_range (3, 2) m."""
+    """Fixed start and goal (3,) m, K free waypoints inside flying_range (3, 2) m, and within
+    ``corridor`` x the start-goal distance of the straight line's points in x and y (None: anywhere)."""
 
     start: NDArray[np.float64]
     goal: NDArray[np.float64]
     n_waypoints: int
     flying_range: NDArray[np.float64]
+    corridor: float | None = None
 
     def __post_init__(self) -> None:
         if self.n_waypoints < 1:
@@ -34,9 +36,22 @@ class WaypointEncoding:
         return 3 * self.n_waypoints
 
     @property
+    def box(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Lower and upper corner (K, 3) m of each waypoint's search box: Eq. (1)'s flying range,
+        narrowed to the corridor around the straight line's evenly spaced points."""
+        low = np.broadcast_to(self.flying_range[:, 0], (self.n_waypoints, 3))
+        high = np.broadcast_to(self.flying_range[:, 1], (self.n_waypoints, 3))
+        if self.corridor is None:
+            return low, high
+        reach = self.corridor * float(np.linalg.norm(self.goal - self.start)) * np.array([1.0, 1.0, np.inf])
+        line = self.straight()[1:-1]
+        return np.maximum(low, np.minimum(line - reach, high)), np.minimum(high, np.maximum(line + reach, low))
+
+    @property
     def bounds(self) -> NDArray[np.float64]:
         """Eq. (1): (3K, 2) lower/upper bound of every decision variable."""
-        return np.tile(self.flying_range, (self.n_waypoints, 1))
+        low, high = self.box
+        return np.stack([low.reshape(-1), high.reshape(-1)], axis=1)
 
     def decode(self, x: ArrayLike) -> NDArray[np.float64]:
         """Decision vectors (n, 3K) -> paths (n, K + 2, 3), start and goal included."""
@@ -88,9 +103,9 @@ class LineOffsetEncoding(WaypointEncoding):
 
     @property
     def bounds(self) -> NDArray[np.float64]:
-        """Eq. (1) in offset units: (3K, 2)."""
-        low = (self.flying_range[:, 0] - self._line) / self._extent
-        high = (self.flying_range[:, 1] - self._line) / self._extent
+        """Eq. (1) (and the corridor) in offset units: (3K, 2)."""
+        low, high = self.box
+        low, high = (low - self._line) / self._extent, (high - self._line) / self._extent
         return np.stack([low.reshape(-1), high.reshape(-1)], axis=1)
 
     def decode(self, x: ArrayLike) -> NDArray[np.float64]:

@@ -6,6 +6,11 @@ of its K free waypoints, see encoding.py) against the terrain, the obstacles and
 of the UAVs planned before it, which are moving obstacles at the same times (timing.py). The
 swarm fitness is F = sum of the per-UAV fitness values (Eq. 3).
 
+Each waypoint is searched within a corridor of ``corridor`` (1) x the UAV's start-goal distance
+around its point on the straight line (x and y, inside the flying range): the search box of a UAV
+does not grow with the world a large swarm needs (measured at 200 UAVs, issue #24, docs/results-
+planning.md); on the paper scenarios the corridor covers the whole range (plans bit-identical).
+
 Replanning passes the UAVs' current positions as ``starts``, the current time as
 ``start_time`` and the obstacles predicted from the latest observation as ``dynamic_obstacles``.
 Every UAV gets its own random generator spawned from ``seed``, so a plan is reproducible.
@@ -53,6 +58,7 @@ from world_sim.scenario import Scenario
 DEFAULT_WAYPOINTS = 3
 DEFAULT_PARTICLES = 40
 DEFAULT_ITERATIONS = 150
+DEFAULT_CORRIDOR = 1.0  # search corridor half-width / start-goal distance (a wider detour costs > 1.2x the route)
 DEFAULT_ATTEMPTS = 1  # optimizer runs per UAV in the priority pass (the repair phase does the rest)
 DEFAULT_REPAIR_BUDGET = 1.0  # repair evaluations at most, as a multiple of the priority pass's
 REPAIR_STREAM = 24  # the repair's generators: default_rng([seed, REPAIR_STREAM, UAV index, attempt])
@@ -224,6 +230,7 @@ def plan_swarm(
     initial_paths: Sequence[ArrayLike] | None = None,
     other_ids: Sequence[int] | None = None,
     repair_budget: float = DEFAULT_REPAIR_BUDGET,
+    corridor: float | None = DEFAULT_CORRIDOR,
 ) -> SwarmPlan:
     """Plan every UAV of ``scenario`` in priority order with one optimizer run each.
 
@@ -247,6 +254,8 @@ def plan_swarm(
         other_ids: the UAV id of each of ``others`` (for the diagnosis; default -1).
         repair_budget: objective evaluations of the repair phase (repair.py) at most, as a multiple of
             the priority pass's; 0: no repair. Only a plan with an infeasible UAV is repaired.
+        corridor: each waypoint is searched within corridor x the UAV's start-goal distance (in x and y)
+            of its point on the straight line, inside the flying range (None: the whole range).
 
     ``method="straight"`` is the baseline without optimization: evenly spaced waypoints on the
     straight start-goal line, evaluated with the same cost model.
@@ -261,7 +270,7 @@ def plan_swarm(
     began = time.perf_counter()
     planned: list[TimedPath] = list(others)
     planned_ids = [-1] * len(others) if other_ids is None else [int(uav) for uav in other_ids]
-    coders = [ENCODINGS[encoding](starts[index], scenario.goals[index], n_waypoints, scenario.flying_range)
+    coders = [ENCODINGS[encoding](starts[index], scenario.goals[index], n_waypoints, scenario.flying_range, corridor)
               for index in range(scenario.n_uavs)]
     uavs: list[UavPlan] = []
     for index, uav_id in enumerate(scenario.uav_ids.tolist()):
