@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from swarm_planner.mission import MissionContext, TimedPath, plan_swarm
-from swarm_planner.mission.diagnosis import diagnose
+from swarm_planner.mission.diagnosis import describe_infeasible, diagnose
 from swarm_planner.mission.repair import terrain_seed
 from world_sim.scenario import Scenario, parse_scenario
 
@@ -55,6 +55,9 @@ def test_the_fixed_order_conflict_is_diagnosed_and_repaired_by_the_higher_priori
     assert separation and {(v.other, v.leg) for v in separation} >= {(0, -1)}  # parked at its goal, UAV 0 passing
     assert all(0 < v.amount <= 500.0 for v in separation)
     assert "separation with UAV 0 at its goal after arrival" in separation[0].describe()
+    lines = describe_infeasible([(uav.uav_id, uav.cost) for uav in fixed.uavs] * 6, limit=4)
+    assert len(lines) == 5 and lines[0].startswith("UAV 1 infeasible: separation with UAV 0")
+    assert lines[-1] == "... and 2 more infeasible UAVs"
 
     repaired = plan_swarm(GOAL_ON_THE_ROUTE, seed=0, n_particles=20, max_iter=40, options=OPTIONS)
     assert repaired.feasible and repaired.repair is not None
@@ -121,3 +124,20 @@ def test_the_diagnosis_names_constraints_by_leg_and_amount() -> None:
     other = TimedPath.from_waypoints(np.array([[12000.0, 0.0, 600.0], [12000.0, 24000.0, 600.0]]), 50.0)
     crossing = diagnose(steep, context.with_others([other], [7]))
     assert any(v.kind == "separation" and v.other == 7 and v.leg in (1, 2) for v in crossing)
+
+
+def test_the_bag_report_reads_the_diagnosis_and_bags_recorded_before_it() -> None:
+    from types import SimpleNamespace
+
+    from swarm_analysis.report import plan_cost, plan_diagnosis
+
+    new = SimpleNamespace(uav_id=3, feasible=False, violation_kinds=["climb", "separation"], violation_legs=[0, -1],
+                          violation_amounts=[1.5, 120.0], violation_others=[-1, 4])
+    old = SimpleNamespace(uav_id=5, feasible=False)  # a PathCost recorded before issue #24
+    plans = [{"plan_id": 1, "algorithm": "fovppso", "costs": [plan_cost(new), plan_cost(old),
+                                                               plan_cost(SimpleNamespace(uav_id=0, feasible=True))]}]
+    assert plan_diagnosis(plans) == [{"plan_id": 1, "algorithm": "fovppso", "feasible_uavs": 1, "uavs": 3,
+                                      "infeasible": {"3": [{"kind": "climb", "leg": 0, "amount": 1.5, "other": -1},
+                                                           {"kind": "separation", "leg": -1, "amount": 120.0,
+                                                            "other": 4}],
+                                                     "5": []}}]

@@ -14,6 +14,7 @@ import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -38,6 +39,24 @@ class BagContents:
 
 def _seconds(stamp) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def plan_cost(cost: Any) -> dict[str, Any]:
+    """A recorded swarm_msgs/PathCost as JSON: feasibility and the diagnosis (issue #24's fields; a bag
+    recorded before them has none, read as an empty diagnosis)."""
+    fields = ("violation_kinds", "violation_legs", "violation_amounts", "violation_others")
+    kinds, legs, amounts, others = (list(getattr(cost, name, [])) for name in fields)
+    return {"uav_id": int(cost.uav_id), "feasible": bool(cost.feasible),
+            "violations": [{"kind": str(kind), "leg": int(leg), "amount": float(amount), "other": int(other)}
+                           for kind, leg, amount, other in zip(kinds, legs, amounts, others, strict=True)]}
+
+
+def plan_diagnosis(plans: list[dict]) -> list[dict[str, Any]]:
+    """Per recorded plan: its id, algorithm, feasible UAVs and the infeasible UAVs' diagnosis."""
+    return [{"plan_id": plan["plan_id"], "algorithm": plan["algorithm"],
+             "feasible_uavs": sum(cost["feasible"] for cost in plan["costs"]), "uavs": len(plan["costs"]),
+             "infeasible": {str(cost["uav_id"]): cost["violations"] for cost in plan["costs"] if not cost["feasible"]}}
+            for plan in plans]
 
 
 def read_bag(bag: Path) -> BagContents:
@@ -77,7 +96,8 @@ def read_bag(bag: Path) -> BagContents:
                 contents.plans.append({
                     "plan_id": msg.plan_id, "algorithm": msg.algorithm, "uav_ids": list(msg.uav_ids),
                     "paths": [np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
-                                        for q in path.poses]) for path in msg.paths]})
+                                        for q in path.poses]) for path in msg.paths],
+                    "costs": [plan_cost(cost) for cost in msg.costs]})
             else:
                 contents.progress.append({"plan_id": msg.plan_id, "uav_id": msg.uav_id, "iteration": msg.iteration,
                                           "best_fitness": msg.best_fitness, "beta": msg.fractional_order,
@@ -101,6 +121,7 @@ def make_report(bag: Path, out: Path | None = None, formation: Path | None = Non
     graph = formation_graph(load_config(formation)) if formation is not None else None
     summary = run_metrics(contents.trace, contents.scenario, graph=graph)
     summary["topic_counts"] = contents.topic_counts
+    summary["plans"] = plan_diagnosis(contents.plans)
     summary["bag"] = str(Path(bag).resolve())
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     write_report_figures(contents, out, graph)

@@ -42,6 +42,7 @@ from swarm_msgs.msg import SwarmPlan as SwarmPlanMsg
 from swarm_node import lifecycle
 from swarm_node.parameters import ParameterError
 from swarm_node.ros_parameters import declare
+from swarm_planner.mission.diagnosis import describe_infeasible
 from swarm_planner.plan_jobs import PlanProgress, PlanResult
 from swarm_planner.plan_messages import plan_to_msg
 from swarm_planner.plan_worker import PlanWorker
@@ -166,6 +167,8 @@ class PlannerNode(Node):
                 f"plan {applied.plan_id} ({job.reason}, {job.algorithm}, UAVs {list(job.replanned)}): fitness "
                 f"{msg.total_fitness:.3f}, {feasible}/{len(msg.costs)} feasible, {result.wall:.2f} s wall, "
                 f"departing t={job.start_time:.1f} s")
+            for line in describe_infeasible([(uav.uav_id, uav.cost) for uav in applied.plan.uavs]):
+                self.get_logger().warning(f"plan {applied.plan_id}: {line}")
         if applied.sync is not None:
             self._publish_sync(applied.sync, time_msg(applied.sync.stamp))
 

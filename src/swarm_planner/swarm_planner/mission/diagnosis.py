@@ -22,6 +22,7 @@ feasible one of :func:`~swarm_planner.mission.evaluation.evaluate_paths`.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +37,7 @@ from swarm_planner.mission.costs import (
     takeoff_zone,
     terrain_shortfall,
 )
-from swarm_planner.mission.evaluation import MissionContext
+from swarm_planner.mission.evaluation import MissionContext, PathCost
 from swarm_planner.mission.timing import leg_lengths, sample_legs, sample_times
 
 KINDS = ("terrain", "leg_length", "turn", "climb", "altitude", "obstacle", "moving_obstacle", "separation")
@@ -125,3 +126,11 @@ def diagnose(path: ArrayLike, context: MissionContext, other_ids: ArrayLike | No
     found += [Violation("separation", -1, float(safety.uav - parked[pair]), int(ids[rows[pair]]))
               for pair in np.flatnonzero(parked < safety.uav)]
     return tuple(sorted(found, key=lambda v: (KINDS.index(v.kind), -v.amount)))
+
+
+def describe_infeasible(costs: Sequence[tuple[int, PathCost]], limit: int = 10) -> list[str]:
+    """One line per infeasible (UAV id, cost) with its worst three violations, at most ``limit`` lines
+    (then one line counting the rest): what the planner node logs about a plan."""
+    lines = [f"UAV {uav_id} infeasible: " + "; ".join(v.describe() for v in cost.violations[:3])
+             for uav_id, cost in costs if not cost.feasible]
+    return lines[:limit] + ([f"... and {len(lines) - limit} more infeasible UAVs"] if len(lines) > limit else [])

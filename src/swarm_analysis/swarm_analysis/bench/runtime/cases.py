@@ -14,9 +14,10 @@ from world_sim.scenario import load_scenario
 DEFAULT_CASES = "9:1:max,30:10:max,100:25:1/max"
 QUICK_CASES = "9:1:max,30:10:max"
 GENERATED_SEED, GENERATED_SIZE_KM = 0, 16.0  # the generated swarms: seed and route length (14.4 km to the goals)
-# Planner budget of the generated swarms: one free waypoint, 20 particles, 20 iterations per UAV
-# (near-straight, feasible paths for 100 UAVs in seconds; the planner's "straight" algorithm is
-# not accepted by plan_swarm, see the module docstring).
+# Planner budget of the generated swarms, deliberately below the default planning budget
+# (mission.DEFAULT_*, 3 waypoints x 40 x 150): this benchmark measures the runtime, not the planner;
+# one free waypoint, 20 particles, 20 iterations per UAV (and the default repair phase) give
+# near-straight feasible paths for 100-200 UAVs in seconds (docs/results-planning.md, issue #24).
 MAX_EXPECTED_RTF = 50.0  # sizes the simulated-time timeout of an uncapped (max) window
 LIGHT_PLANNER = ("planner:n_waypoints:=1", "planner:n_particles:=20", "planner:max_iterations:=20")
 
