@@ -155,6 +155,6 @@ def test_every_entry_point_accepts_the_baselines_by_name(tmp_path) -> None:
     assert parameter_error("algorithm", "de") is None and parameter_error("cmaes_options", "popsize=1")
     scenario = load_scenario("config/scenario1.yaml")
     for method in BASELINES:  # the planner's own call: every UAV planned on the exact budget
-        plan = plan_swarm(scenario, method=method, n_particles=10, max_iter=5, seed=1)
+        plan = plan_swarm(scenario, method=method, n_particles=10, max_iter=5, seed=1, repair_budget=0)
         assert [uav.nfev for uav in plan.uavs] == [60] * scenario.n_uavs
         assert all(np.isfinite(uav.cost.fitness) for uav in plan.uavs)
