@@ -10,11 +10,12 @@ conflicting part, and PBS, Ma et al. AAAI 2019, which searches over who yields t
    replan), not only the higher-priority ones; the infeasible ones are queued in priority order.
 2. A queued UAV is re-planned (attempt a = 0, 1, 2, ...): a fresh generator (seeded from the plan
    seed, the UAV and a), warm starts from its current path and from a terrain-clearing seed
-   (:func:`terrain_seed`), (1 + a) x the priority pass's iterations (at least 50), and a *graded* objective: the
-   paper's fitness plus ``P_tr`` x the depth below the required terrain clearance / 100 m plus
-   ``P_co`` x the intrusion into d_safe / d_safe. (Eq. 5's epsilon and Eq. 7's counts are flat:
-   a path deep in a mountain costs what a grazing one costs, so the swarm has no direction out.)
-   The new path is kept when its graded score is lower.
+   (:func:`terrain_seed`), (1 + a) x the priority pass's iterations (at least 50), and a *graded*,
+   feasibility-first objective (:func:`graded_score`): the paper's fitness plus 10^6 x (the
+   violation count + the depth below the required terrain clearance / 100 m + the intrusion into
+   d_safe / d_safe). Eq. 5's epsilon and Eq. 7's counts are flat (a path deep in a mountain costs
+   what a grazing one costs: no direction out), and the paper's penalties are small against f_LE
+   when a scenario's length unit is small. The new path is kept when its score is lower.
 3. If the UAV is still infeasible because of another UAV, that UAV yields (PBS-style: the pair's
    priority is swapped): it is re-planned against everyone, the blocked UAV's path fixed, and its
    new path kept only if it is feasible itself.
@@ -27,7 +28,10 @@ Levers measured on a 30-UAV scenario of the generator before issue #24 (seed 0, 
 30 UAVs infeasible, all through the terrain), each infeasible UAV re-planned once against all the
 others (FO-VPPSO, 40 x 150): a fresh generator alone repaired 1 of 14, 5 waypoints instead of 3
 none, 7 waypoints with the terrain seed none, twice the iterations 1, the terrain seed 3, the
-graded objective with a warm start 6. Kept: the graded objective, both warm starts, growing
+graded objective with a warm start 6 (its first form: fitness + P_tr x depth / 100 m + P_co x
+intrusion / d_safe). That form could not separate the crossing pattern with f_LE in m (all 30 UAVs
+infeasible before and after, 187k evaluations), where a detour costs more than the penalties: hence
+feasibility first (docs/results-planning.md). Kept: the graded objective, both warm starts, growing
 iterations, giving way; not kept: more waypoints (the plan keeps one K for every UAV). The whole
 phase took that plan from 16/30 to 24/30 feasible UAVs; the 6 left need a climb steeper than the
 limit on the straight track out of their start (a peak in the climb cone), which the generator now
@@ -46,16 +50,19 @@ from numpy.typing import NDArray
 
 from swarm_planner.mission.evaluation import CostBreakdown, MissionContext, PathCost
 
-TERRAIN_DEPTH_UNIT = 100.0  # m of depth below the required clearance that cost one terrain penalty
+TERRAIN_DEPTH_UNIT = 100.0  # m of depth below the required clearance that weigh as one violation
+FEASIBILITY_FIRST = 1e6  # weight of the infeasibility in the repair's objective: above any fitness
 MAX_ATTEMPTS = 3  # repair runs per UAV (its own), besides the runs in which it yields to another
 MIN_REPAIR_ITERATIONS = 50  # a repair run's iterations: (1 + attempt) x max(the pass's, this)
 
 
 def graded_score(cost: CostBreakdown | PathCost, context: MissionContext) -> Any:
-    """The repair's objective: fitness + P_tr x terrain depth / 100 m + P_co x d_safe intrusion / d_safe."""
+    """The repair's objective, feasibility first: fitness + 10^6 x (violation count + terrain depth / 100 m
+    + intrusion into d_safe / d_safe); 0 infeasibility: the paper's fitness itself."""
     intrusion = np.maximum(context.safety.uav - np.asarray(cost.min_uav_separation), 0.0) / context.safety.uav
-    return (cost.fitness + context.cost.terrain_penalty * np.asarray(cost.terrain_depth) / TERRAIN_DEPTH_UNIT
-            + context.cost.collision_penalty * intrusion)
+    counts = (np.asarray(cost.static_violations) + np.asarray(cost.dynamic_violations) + np.asarray(cost.uav_violations)
+              + np.asarray(cost.constraint_violations) + np.asarray(cost.through_terrain, dtype=float))
+    return cost.fitness + FEASIBILITY_FIRST * (counts + np.asarray(cost.terrain_depth) / TERRAIN_DEPTH_UNIT + intrusion)
 
 
 def terrain_seed(start: NDArray[np.float64], goal: NDArray[np.float64], n_waypoints: int,
