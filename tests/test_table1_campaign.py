@@ -5,9 +5,11 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -109,11 +111,20 @@ def test_ctrl_c_writes_partial_reports_and_exits_130(tmp_path: Path) -> None:
     out = tmp_path / "interrupted"
     command = [sys.executable, "-m", "swarm_analysis.campaign_table1", "--dim", "30", "--trials", "40",
                "--iters", "400", "--batch", "2", "--workers", "2", "--functions", "F1,F9,F10", "--out", str(out)]
-    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                env=os.environ | {"PYTHONUNBUFFERED": "1"})
-    time.sleep(4.0)
+    assert process.stderr is not None
+    chunks: list[str] = []
+    reader = threading.Thread(target=lambda: chunks.extend(
+        chunk.decode(errors="replace") for chunk in iter(lambda: os.read(process.stderr.fileno(), 4096), b"")))
+    reader.start()
+    deadline = time.monotonic() + 120.0  # the first whole batch on the progress bar, however loaded the machine
+    while time.monotonic() < deadline and not re.search(r"\| *[1-9]\d*/\d+ \[", "".join(chunks)):
+        time.sleep(0.1)
     process.send_signal(signal.SIGINT)
-    _, stderr = process.communicate(timeout=120)
+    process.wait(timeout=120)
+    reader.join(timeout=10)
+    stderr = "".join(chunks)
     assert process.returncode == 130, stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["interrupted"] and "partial reports written" in stderr
