@@ -326,8 +326,16 @@ def _repair(uavs: list[UavPlan], context: MissionContext, fixed: list[TimedPath]
     ids = [uav.uav_id for uav in uavs]
     spent: dict[int, tuple[int, int]] = {}  # per UAV index: the repair runs' iterations and evaluations
 
+    timed: dict[int, tuple[NDArray[np.float64], TimedPath]] = {}  # by id(path): each path timed once
+
+    def timed_path(path: NDArray[np.float64]) -> TimedPath:
+        known = timed.get(id(path))
+        if known is None or known[0] is not path:
+            known = timed[id(path)] = (path, context.timed(path))
+        return known[1]
+
     def judged(index: int, paths: Sequence[NDArray[np.float64]]) -> MissionContext:
-        rest = [context.timed(path) for k, path in enumerate(paths) if k != index]
+        rest = [timed_path(path) for k, path in enumerate(paths) if k != index]
         return context.with_others(fixed + rest, fixed_ids + [uav for k, uav in enumerate(ids) if k != index])
 
     def judge(index: int, paths: Sequence[NDArray[np.float64]]) -> PathCost:

@@ -133,13 +133,14 @@ class _Repair:
 
     def __init__(self, paths: Sequence[NDArray[np.float64]], ids: Sequence[int], judge: Judge, replan: Replan,
                  score: Score, budget: int) -> None:
-        self.paths, self.ids, self.judge, self.replan, self.score, self.budget = list(paths), ids, judge, replan, \
-            score, budget
+        self.paths, self.ids, self.budget = list(paths), ids, budget
+        self.judge, self.replan, self.score = judge, replan, score
         self.index_of = {int(uav): k for k, uav in enumerate(ids)}
         self.costs = [judge(k, self.paths) for k in range(len(self.paths))]
         self.queue = deque(k for k, cost in enumerate(self.costs) if not cost.feasible)
         self.attempts, self.yields = [0] * len(self.paths), [0] * len(self.paths)
-        self.used, self.steps = 0, list[RepairStep]()
+        self.used = 0
+        self.steps: list[RepairStep] = []
 
     def infeasible(self) -> tuple[int, ...]:
         return tuple(int(self.ids[k]) for k, cost in enumerate(self.costs) if not cost.feasible)
