@@ -45,3 +45,14 @@ def uav_separations(positions: ArrayLike) -> NDArray[np.float64]:
     gaps = np.linalg.norm(positions[..., :, None, :] - positions[..., None, :, :], axis=-1)
     count = positions.shape[-2]
     return np.where(np.eye(count, dtype=bool), np.inf, gaps)
+
+
+def geofence_margin(scenario: Scenario, positions: ArrayLike) -> NDArray[np.float64]:
+    """(..., N): signed distance inside the geofence — the flying range's x/y walls and the ceiling
+    ``constraints.max_altitude`` (Eqs. 1 and 11); negative outside (the floor is the terrain's)."""
+    positions = np.asarray(positions, dtype=float)
+    box = scenario.flying_range
+    walls = np.stack([positions[..., 0] - box[0, 0], box[0, 1] - positions[..., 0],
+                      positions[..., 1] - box[1, 0], box[1, 1] - positions[..., 1],
+                      scenario.constraints.max_altitude - positions[..., 2]], axis=-1)
+    return walls.min(axis=-1)

@@ -1,0 +1,374 @@
+"""The agent's safety filter: the smallest change to the formation command that keeps the UAV safe.
+
+Pure (no ROS). One UAV per call; everything inside is vectorized over candidate commands, backup
+manoeuvres, look-ahead samples, other UAVs and obstacles. docs/safety-filter.md derives it; in short:
+
+Backup set. The vehicle (world_sim.dynamics.FixedWingModel, the world's own parameters) cannot stop,
+so "safe" is not a distance but the existence of a manoeuvre that stays clear: B backups, each a
+coordinated turn at a fraction f of the lateral limit (|χ̇| = f n_max g / V, left or right) holding
+the speed, level or climbing at λ_max to the ceiling (vertical rate first-order with the envelope
+time τ_e). Their trajectories are closed form (:func:`backup_positions`). A circle is periodic and
+a climbing circle only rises, so one revolution clear of the terrain (clearance), the cylinders
+(obstacle distance) and the geofence (flying range walls, the ceiling max_altitude) is clear
+forever: that is the invariance argument for the static hazards. Other UAVs and moving obstacles
+are checked over the finite ``traffic_horizon`` against their constant-velocity prediction from
+their last (link-emulated, delayed) state, with a margin that grows with the state's age and the
+look-ahead.
+
+Barrier. h_b(x) = the smallest margin of backup b from state x over its samples (metres, each
+margin = clearance − limit − model and sampling allowances), h(x) = max_b h_b(x): h(x) ≥ 0 means
+some backup is clear. Filter (discrete-time CBF on the backup barrier, Gurriet et al. 2018 /
+Wabersich & Zeilinger's predictive safety filter in a sampled form): among the candidate commands
+u — the nominal, each backup's own command and blends u_nom + λ(u_b − u_nom) — the world's model
+predicts the next state x⁺ one control period ahead and u is admissible when
+h(x⁺) ≥ (1 − α) h(x), α = ``decay_rate`` × period. The admissible u closest to the nominal wins
+(ties: the earlier candidate; right turns come first — the rule of the air that keeps two UAVs from
+mirroring each other). The pure backup is always admissible for the static hazards (its next state
+lies on its own circle), which is the recursive feasibility. When no candidate is admissible the
+fallback is flown and counted: the candidate with the best static margin first (terrain, cylinders,
+geofence before separation), then the best overall margin; the UAV with the larger id prefers the
+climbing backups (the MRS rule: the lower priority climbs).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from world_sim.dynamics import FixedWingModel, G
+from world_sim.scenario import Scenario
+
+KINDS = ("terrain", "obstacle", "geofence", "separation", "moving_obstacle")
+STATIC_KINDS = 3  # the first three are the static hazards (checked over a whole revolution)
+
+
+@dataclass(frozen=True)
+class SafetySettings:
+    """The filter's tuning (agent parameters ``safety_*``; units SI)."""
+
+    decay_rate: float = 0.5  # 1/s, α per second of the discrete CBF condition
+    traffic_horizon: float = 20.0  # s, look-ahead against other UAVs and moving obstacles
+    traffic_step: float = 0.5  # s, sample spacing of that look-ahead
+    samples_per_turn: int = 48  # samples of one backup revolution (static hazards)
+    turn_angles: tuple[float, ...] = (45.0, 90.0, math.inf)  # deg, each backup's turn before it flies straight
+    blends: tuple[float, ...] = (0.25, 0.5, 0.75)  # candidate blends towards each backup's command
+    model_margin: float = 20.0  # m, allowance for the prediction model's error (added to every limit)
+    age_growth: float = 3.0  # m/s, traffic margin per second of (state age + look-ahead)
+    obstacle_speed_change: float = 5.0  # m/s, assumed bound on a moving obstacle's velocity change
+    traffic_timeout: float = 10.0  # s, a UAV not heard for longer is no longer predicted
+    tolerance: float = 2.0  # m, h may dip this far below 0 before it counts as a fallback (the sampled minimum jitters)
+
+    def __post_init__(self) -> None:
+        for name in ("decay_rate", "traffic_horizon", "traffic_step", "model_margin", "age_growth",
+                     "obstacle_speed_change", "traffic_timeout", "tolerance"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"safety {name}: must be a finite number >= 0, got {value!r}")
+        if self.traffic_step <= 0:
+            raise ValueError(f"safety traffic_step: must be > 0, got {self.traffic_step!r}")
+        if self.samples_per_turn < 8:
+            raise ValueError(f"safety samples_per_turn: must be >= 8, got {self.samples_per_turn!r}")
+        if not all(a > 0 for a in self.turn_angles):
+            raise ValueError(f"safety turn_angles: each must be > 0 deg (inf: a circle), got {self.turn_angles!r}")
+        if not all(0 < b < 1 for b in self.blends):
+            raise ValueError(f"safety blends: each must be in (0, 1), got {self.blends!r}")
+
+
+@dataclass(frozen=True)
+class Hazards:
+    """What one UAV must keep clear of, from its scenario (one terrain, obstacle and fence model)."""
+
+    scenario: Scenario
+    takeoff_points: NDArray[np.float64]  # (2, 2) the UAV's own start and goal (terrain rule waived near them)
+    slope: float  # upper bound of the terrain's slope |grad z| (sampling allowance)
+
+    @classmethod
+    def of(cls, scenario: Scenario, uav_id: int) -> Hazards:
+        row = scenario.index_of(uav_id)
+        terrain = scenario.terrain
+        peak_slopes = terrain.amplitudes / terrain.sigmas.min(axis=1) * math.exp(-0.5)
+        return cls(scenario, np.stack([scenario.starts[row, :2], scenario.goals[row, :2]]),
+                   float(peak_slopes.sum()))
+
+    def static_margins(self, points: NDArray, spacing: NDArray, model_margin: float) -> NDArray:
+        """(..., 3) terrain, cylinder and geofence margins of points (..., 3); ``spacing`` (...) the
+        distance to the next sample (half of it is allowed for between samples)."""
+        scenario, limits = self.scenario, self.scenario.safety
+        half = 0.5 * spacing
+        terrain = scenario.terrain.clearance(points) - limits.terrain - model_margin - half * (1 + self.slope)
+        near = np.linalg.norm(points[..., None, :2] - self.takeoff_points, axis=-1).min(axis=-1)
+        terrain = np.where(near <= limits.takeoff_radius, np.inf, terrain)
+        if len(scenario.static_obstacles):
+            cylinders = scenario.static_obstacles.clearance(points).min(axis=-1) - limits.obstacle - model_margin - half
+        else:
+            cylinders = np.full(points.shape[:-1], np.inf)
+        box = scenario.flying_range
+        walls = np.stack([points[..., 0] - box[0, 0], box[0, 1] - points[..., 0], points[..., 1] - box[1, 0],
+                          box[1, 1] - points[..., 1]], axis=-1).min(axis=-1) - half
+        fence = np.minimum(walls, scenario.constraints.max_altitude - points[..., 2]) - model_margin
+        return np.stack([terrain, cylinders, fence], axis=-1)
+
+    def within_reach(self, position: NDArray, reach: float, low: float, high: float, allowance: float
+                     ) -> NDArray[np.bool_]:
+        """(3,) whether terrain, cylinders, geofence can bind for trajectories that stay within ``reach``
+        (horizontal) of ``position`` between altitudes ``low`` and ``high`` (exact bounds: False = clear)."""
+        scenario, limits = self.scenario, self.scenario.safety
+        terrain = scenario.terrain
+        gaps = np.maximum(np.linalg.norm(terrain.centres - position[:2], axis=1) - reach, 0.0)
+        highest = float((terrain.amplitudes * np.exp(-0.5 * (gaps / terrain.sigmas.max(axis=1)) ** 2)).sum())
+        near_terrain = low - highest < limits.terrain + allowance
+        cylinders = scenario.static_obstacles
+        near_cylinder = bool(len(cylinders)) and bool(np.any(
+            (np.linalg.norm(cylinders.centres - position[:2], axis=1) - cylinders.radii - reach
+             < limits.obstacle + allowance) & (low - cylinders.heights < limits.obstacle + allowance)))
+        box = scenario.flying_range
+        wall = min(position[0] - box[0, 0], box[0, 1] - position[0], position[1] - box[1, 0], box[1, 1] - position[1])
+        near_fence = wall - reach < allowance or scenario.constraints.max_altitude - high < allowance
+        return np.array([near_terrain, near_cylinder, near_fence])
+
+
+@dataclass(frozen=True)
+class Traffic:
+    """The other UAVs as this agent knows them: last received states, their age, who cooperates."""
+
+    positions: NDArray[np.float64]  # (K, 3) at their stamps
+    velocities: NDArray[np.float64]  # (K, 3)
+    ages: NDArray[np.float64]  # (K,) s, now − stamp
+    ids: tuple[int, ...] = ()
+
+    @classmethod
+    def none(cls) -> Traffic:
+        return cls(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+
+
+@dataclass(frozen=True)
+class MovingObstacles:
+    """Moving cylinders as last observed: axes (M, 2), velocities (M, 2), radii (M,), ages (M,) s."""
+
+    centres: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    radii: NDArray[np.float64]
+    ages: NDArray[np.float64]
+
+    @classmethod
+    def none(cls) -> MovingObstacles:
+        return cls(np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0), np.zeros(0))
+
+
+@dataclass(frozen=True)
+class FilterResult:
+    """The filtered command and what the filter did."""
+
+    acceleration: NDArray[np.float64]  # (3,) m/s², what the agent sends
+    changed: bool  # the nominal command was not admissible
+    fallback: bool  # no candidate was admissible: the fallback flies
+    deviation: float  # m/s², |u − u_nominal| (after the model's saturation of both)
+    barrier: float  # m, h(x): the best backup's smallest margin now
+    binding: str  # the kind of the smallest margin of the nominal's best backup ("" when clear)
+
+
+def _arc(speed_h: NDArray, heading: NDArray, omega: NDArray, duration: NDArray) -> tuple[NDArray, NDArray]:
+    """Horizontal displacement (dx, dy) of a turn at rate omega (≠ 0) for ``duration`` from ``heading``."""
+    radius = speed_h / omega
+    end = heading + omega * duration
+    return radius * (np.sin(end) - np.sin(heading)), -radius * (np.cos(end) - np.cos(heading))
+
+
+def backup_positions(position: NDArray, velocity: NDArray, turn_rate: NDArray, turn_time: NDArray,
+                     climb_rates: NDArray, horizon: float, ceiling: float, envelope_time: float,
+                     times: NDArray) -> NDArray:
+    """Closed-form positions (R, B, S, 3) of the backups from (R, 3) states at times (S,) s.
+
+    Backup b: a turn at ``turn_rate`` (R, B) rad/s (≠ 0, + left) for ``turn_time`` (R, B) s (inf: a
+    circle), then straight on until ``horizon``, then a circle at the same rate; the horizontal
+    speed held. Vertical: ḣ(s) = λ_b + (ḣ₀ − λ_b) e^(−s/τ_e) towards ``climb_rates`` (B,) m/s, a
+    climb held at the ceiling (or at the current altitude if above it)."""
+    speed_h = np.hypot(velocity[:, 0], velocity[:, 1])[:, None, None]
+    heading = np.arctan2(velocity[:, 1], velocity[:, 0])[:, None, None]
+    omega = turn_rate[:, :, None]
+    turning = np.minimum(turn_time, horizon)[:, :, None]
+    s = times[None, None, :]
+    first = np.minimum(s, turning)
+    x1, y1 = _arc(speed_h, heading, omega, first)
+    straight = np.clip(s, turning, horizon) - turning
+    course = heading + omega * turning
+    circle = np.maximum(s - horizon, 0.0)
+    x3, y3 = _arc(speed_h, course, omega, circle)
+    x = position[:, 0, None, None] + x1 + speed_h * straight * np.cos(course) + x3
+    y = position[:, 1, None, None] + y1 + speed_h * straight * np.sin(course) + y3
+    climb = climb_rates[None, :, None]
+    h0, rate0 = position[:, 2, None, None], velocity[:, 2, None, None]
+    h = h0 + climb * s + (rate0 - climb) * envelope_time * (1 - np.exp(-s / envelope_time))
+    h = np.where(climb > 0, np.minimum(h, np.maximum(h0, ceiling)), h)
+    return np.stack([x, y, h], axis=-1)
+
+
+class SafetyFilter:
+    """One UAV's filter (module docstring): ``filter(position, velocity, nominal, traffic, obstacles)``."""
+
+    def __init__(self, hazards: Hazards, model: FixedWingModel, settings: SafetySettings, period: float,
+                 uav_id: int = 0) -> None:
+        if not period > 0:
+            raise ValueError(f"safety filter period: must be > 0, got {period!r}")
+        self.hazards, self.model, self.settings, self.period = hazards, model, settings, float(period)
+        climbs = np.array([0.0, model.params.climb_max])
+        if uav_id % 2:  # the vertical asymmetry of the fallback (MRS: the lower priority climbs): odd ids climb first
+            climbs = climbs[::-1]
+        turns = [(-1.0, 0.0)] + [(d, math.radians(a)) for d in (-1.0, 1.0) for a in settings.turn_angles]
+        grid = np.array([(c, d, a) for c in climbs for d, a in turns])  # right first: the rule of the air
+        self.climb_rates, self.directions, self.turn_angles = grid[:, 0], grid[:, 1], grid[:, 2]
+        first = np.where(self.turn_angles > 0, self.directions, 0.0)  # each backup's first lateral command
+        keys = list(dict.fromkeys(zip(first.tolist(), self.climb_rates.tolist(), strict=True)))
+        self.first_lateral = np.array([k[0] for k in keys])
+        self.first_climb = np.array([k[1] for k in keys])
+        self.ceiling = hazards.scenario.constraints.max_altitude - 2 * settings.model_margin
+        self.alpha = min(settings.decay_rate * self.period, 1.0)
+        self.traffic_times = np.arange(0, round(settings.traffic_horizon / settings.traffic_step) + 1) \
+            * settings.traffic_step
+        self.fallbacks = 0
+        self.changes = 0
+        self.commands = 0
+
+    # ---- the barrier
+    def margins(self, position: NDArray, velocity: NDArray, traffic: Traffic, obstacles: MovingObstacles
+                ) -> NDArray:
+        """(R, B, kinds) smallest margin per backup and kind from R states (position, velocity (R, 3))."""
+        s, params = self.settings, self.model.params
+        speed = np.maximum(np.linalg.norm(velocity, axis=1), 1e-6)
+        rate = params.n_max * G / speed  # (R,)
+        turn_rate = self.directions[None, :] * rate[:, None]  # (R, B)
+        turn_time = self.turn_angles[None, :] / rate[:, None]
+        horizon = float(self.traffic_times[-1])
+        revolution = 2 * np.pi / rate.min()
+        steps = np.concatenate([np.full(len(self.traffic_times), s.traffic_step),
+                                np.full(s.samples_per_turn - 1, revolution / (s.samples_per_turn - 1))])
+        reach = float(speed.max()) * (horizon + 2 / rate.min()) + s.model_margin
+        climbing = velocity[:, 2] * params.envelope_time
+        low = float((position[:, 2] + np.minimum(climbing, 0.0)).min())
+        high = float((position[:, 2] + np.maximum(climbing, 0.0)).max())
+        allowance = s.model_margin + float(speed.max() * steps.max()) * (1 + self.hazards.slope)
+        near = self.hazards.within_reach(position.mean(axis=0), reach + float(np.ptp(position[:, :2], axis=0).max()),
+                                         low, high, allowance)
+        result = np.full((len(position), len(self.climb_rates), len(KINDS)), np.inf)
+        if not (near.any() or len(traffic.ages) or len(obstacles.ages)):
+            return result
+        circle = np.linspace(0.0, revolution, s.samples_per_turn)[1:]
+        times = np.concatenate([self.traffic_times, horizon + circle])
+        points = backup_positions(position, velocity, turn_rate, turn_time, self.climb_rates, horizon,
+                                  self.ceiling, params.envelope_time, times)  # (R, B, S, 3)
+        if near.any():
+            spacing = np.broadcast_to(speed[:, None, None] * steps[None, None, :], points.shape[:-1])
+            static = self.hazards.static_margins(points, spacing, s.model_margin).min(axis=2)
+            result[..., :STATIC_KINDS] = np.where(near, static, np.inf)
+        ahead = points[:, :, :len(self.traffic_times)]  # (R, B, T, 3)
+        look = self.traffic_times
+        speed = speed[:, None, None]
+        if len(traffic.ages):
+            result[..., 3] = self._separation(ahead, speed, look, traffic)
+        if len(obstacles.ages):
+            result[..., 4] = self._moving(ahead, speed, look, obstacles)
+        return result
+
+    def _separation(self, ahead: NDArray, speed: NDArray, look: NDArray, traffic: Traffic) -> NDArray:
+        s, limits = self.settings, self.hazards.scenario.safety
+        ages = traffic.ages[:, None]  # (K, 1)
+        predicted = traffic.positions[:, None, :] + traffic.velocities[:, None, :] * (ages + look)[..., None]
+        gaps = np.linalg.norm(ahead[:, :, None] - predicted[None, None], axis=-1)  # (R, B, K, T)
+        closing = speed[..., None] + np.linalg.norm(traffic.velocities, axis=1)[None, None, :, None]
+        allowance = limits.uav + s.model_margin + s.age_growth * (ages + look)[None, None] \
+            + 0.5 * self.model.params.n_max * G * ages[None, None] ** 2 + 0.5 * closing * s.traffic_step
+        return (gaps - allowance).min(axis=(2, 3))
+
+    def _moving(self, ahead: NDArray, speed: NDArray, look: NDArray, obstacles: MovingObstacles) -> NDArray:
+        s, limits = self.settings, self.hazards.scenario.safety
+        ages = obstacles.ages[:, None]  # (M, 1)
+        predicted = obstacles.centres[:, None, :] + obstacles.velocities[:, None, :] * (ages + look)[..., None]
+        gaps = np.linalg.norm(ahead[:, :, None, :, :2] - predicted[None, None], axis=-1)  # (R, B, M, T)
+        closing = speed[..., None] + np.linalg.norm(obstacles.velocities, axis=1)[None, None, :, None]
+        allowance = obstacles.radii[None, None, :, None] + limits.obstacle + s.model_margin \
+            + s.obstacle_speed_change * (ages + look)[None, None] + 0.5 * closing * s.traffic_step
+        return (gaps - allowance).min(axis=(2, 3))
+
+    # ---- the filter
+    def _state(self, position: NDArray, velocity: NDArray) -> NDArray:
+        return self.model.initial_state(position[None], velocity[None])
+
+    def _next(self, position: NDArray, velocity: NDArray, accelerations: NDArray, now: bool = False
+              ) -> tuple[NDArray, NDArray]:
+        """States one period ahead under each (achievable) acceleration (C, 3), constant over the period;
+        ``now``: the first row is the current state itself."""
+        dt = np.full((len(accelerations), 1), self.period)
+        if now:
+            dt[0] = 0.0
+        return position + velocity * dt + 0.5 * accelerations * dt**2, velocity + accelerations * dt
+
+    def _in_reach(self, position: NDArray, velocity: NDArray, traffic: Traffic) -> Traffic:
+        """The UAVs that could come within the separation limit during the look-ahead (the others cannot bind)."""
+        if not len(traffic.ages):
+            return traffic
+        s = self.settings
+        span = traffic.ages + self.traffic_times[-1]
+        reach = (np.linalg.norm(velocity) + np.linalg.norm(traffic.velocities, axis=1)) * span \
+            + self.hazards.scenario.safety.uav + s.model_margin + s.age_growth * span \
+            + 0.5 * self.model.params.n_max * G * traffic.ages**2 + 2 * self.model.params.v_max * s.traffic_step
+        keep = np.linalg.norm(traffic.positions - position, axis=1) <= reach
+        if keep.all():
+            return traffic
+        ids = tuple(i for i, k in zip(traffic.ids, keep, strict=False) if k)
+        return Traffic(traffic.positions[keep], traffic.velocities[keep], traffic.ages[keep], ids)
+
+    def backup_commands(self, state: NDArray) -> NDArray:
+        """(C, 3) the backups' distinct first commands at ``state`` (1, 6): a full-rate turn or none,
+        the vertical rate's first-order approach, the speed held."""
+        params = self.model.params
+        speed, gamma, heading = state[0, 3], state[0, 4], state[0, 5]
+        n_gamma = np.array([-math.sin(gamma) * math.cos(heading), -math.sin(gamma) * math.sin(heading),
+                            math.cos(gamma)])
+        n_chi = np.array([-math.sin(heading), math.cos(heading), 0.0])
+        lateral = self.first_lateral * params.n_max * G * math.cos(gamma)
+        target = np.arcsin(np.clip(self.first_climb / speed, -1, 1))
+        normal = speed * (target - gamma) / params.envelope_time
+        return normal[:, None] * n_gamma + lateral[:, None] * n_chi
+
+    def filter(self, position: NDArray, velocity: NDArray, nominal: NDArray, traffic: Traffic | None = None,
+               obstacles: MovingObstacles | None = None) -> FilterResult:
+        """The admissible command closest to ``nominal`` (module docstring)."""
+        traffic = traffic or Traffic.none()
+        obstacles = obstacles or MovingObstacles.none()
+        self.commands += 1
+        position, velocity = np.asarray(position, float), np.asarray(velocity, float)
+        state = self._state(position, velocity)
+        u_nom = self.model.saturate_accel(state, np.asarray(nominal, float)[None])
+        traffic = self._in_reach(position, velocity, traffic)
+        positions, velocities = self._next(position, velocity, np.vstack([np.zeros((1, 3)), u_nom]), now=True)
+        margins = self.margins(positions, velocities, traffic, obstacles)  # (2, B, K)
+        per_backup = margins.min(axis=2)
+        h_now, h_nominal = per_backup.max(axis=1)
+        threshold = (1 - self.alpha) * h_now
+        if h_nominal >= threshold:
+            return FilterResult(u_nom[0], False, False, 0.0, float(h_now), "")
+        best = int(per_backup[1].argmax())
+        binding = KINDS[int(margins[1, best].argmin())]
+        backups = self.backup_commands(state)
+        blends = np.asarray(self.settings.blends)[:, None, None]
+        candidates = np.vstack([(u_nom[0] + blends * (backups - u_nom[0])).reshape(-1, 3), backups])
+        candidates = self.model.saturate_accel(np.repeat(state, len(candidates), 0), candidates)
+        options = self.margins(*self._next(position, velocity, candidates), traffic, obstacles)  # (C, B, K)
+        h_next = options.min(axis=2).max(axis=1)
+        deviation = np.linalg.norm(candidates - u_nom, axis=1)
+        admissible = np.flatnonzero(h_next >= threshold)
+        self.changes += 1
+        fallback = False
+        if len(admissible):
+            choice = int(admissible[np.argmin(deviation[admissible])])
+        elif h_next.max() >= min(h_now, -self.settings.tolerance):  # safe within tolerance or not worse: no fallback
+            choice = int(np.argmax(h_next))
+        else:
+            static_best = options[..., :STATIC_KINDS].min(axis=2).max(axis=1)
+            choice = int(np.lexsort((-h_next, -np.minimum(static_best, 0.0)))[0])
+            fallback = True
+            self.fallbacks += 1
+        return FilterResult(candidates[choice], True, fallback, float(deviation[choice]), float(h_now), binding)

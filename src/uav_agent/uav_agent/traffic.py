@@ -1,0 +1,102 @@
+"""What one agent knows of every other UAV for its safety filter: /swarm/states through the link emulation.
+
+Pure (no ROS). Every swarm snapshot (the world's /swarm/states of one stamp) passes the same
+per-pair link emulation as the consensus inputs (agent_core.LinkSettings and
+agent_core.message_uniform, vectorized here over the senders: the same hash, so a message the
+consensus loses is lost here too): a row is lost with ``loss_probability``, else released
+``extra_delay`` + jitter after its stamp. :meth:`TrafficPicture.known` returns, at the agent's time
+``now``, each other UAV's newest released state and its age, never the world's undelayed truth.
+A UAV not heard for ``timeout`` s drops out (its prediction would be meaningless); one that holds,
+has arrived or collided stays in with its last state: the filter predicts every UAV at constant
+velocity and assumes no cooperation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from uav_agent.agent_core import DRAW_JITTER, DRAW_LOSS, LinkSettings
+from uav_agent.safety_filter import Traffic
+
+_GOLDEN, _MIX1, _MIX2 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+
+
+def _splitmix64(value: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    value = value + _GOLDEN
+    value = (value ^ (value >> np.uint64(30))) * _MIX1
+    value = (value ^ (value >> np.uint64(27))) * _MIX2
+    return value ^ (value >> np.uint64(31))
+
+
+def message_uniforms(seed: int, receiver: int, senders: NDArray, stamp: float, draw: int) -> NDArray[np.float64]:
+    """agent_core.message_uniform for many senders at once: (K,) uniforms in [0, 1)."""
+    mask = (1 << 64) - 1
+    with np.errstate(over="ignore"):
+        state = _splitmix64(np.full(len(senders), np.uint64(int(seed) & mask)))
+        state = _splitmix64(state ^ np.uint64(int(receiver) & mask))
+        state = _splitmix64(state ^ np.asarray(senders, dtype=np.int64).astype(np.uint64))
+        state = _splitmix64(state ^ np.uint64(round(stamp * 1e9) & mask))
+        state = _splitmix64(state ^ np.uint64(int(draw) & mask))
+    return (state >> np.uint64(11)).astype(np.float64) * 2.0**-53
+
+
+class TrafficPicture:
+    """The other UAVs' last released states as one agent knows them (module docstring)."""
+
+    def __init__(self, uav_id: int, link: LinkSettings, seed: int, timeout: float) -> None:
+        self.uav_id, self.link, self.seed, self.timeout = int(uav_id), link, int(seed), float(timeout)
+        self.pending: list[tuple[NDArray, NDArray, float, NDArray, NDArray]] = []  # (release, ids, stamp, x, v)
+        self.ids = np.zeros(0, dtype=np.int64)
+        self.stamps = np.zeros(0)
+        self.positions = np.zeros((0, 3))
+        self.velocities = np.zeros((0, 3))
+        self.lost = 0
+
+    def receive(self, stamp: float, ids: NDArray, positions: NDArray, velocities: NDArray) -> None:
+        """One swarm snapshot (every UAV's state of ``stamp``); this UAV's own row is ignored."""
+        ids = np.asarray(ids, dtype=np.int64)
+        keep = (ids != self.uav_id) & np.isfinite(positions).all(axis=1) & np.isfinite(velocities).all(axis=1)
+        link = self.link
+        if link.loss_probability > 0:
+            lost = message_uniforms(self.seed, self.uav_id, ids, stamp, DRAW_LOSS) < link.loss_probability
+            self.lost += int((lost & keep).sum())
+            keep &= ~lost
+        release = np.full(len(ids), stamp + link.extra_delay)
+        if link.delay_jitter > 0:
+            release += link.delay_jitter * message_uniforms(self.seed, self.uav_id, ids, stamp, DRAW_JITTER)
+        self.pending.append((release[keep], ids[keep], float(stamp), positions[keep], velocities[keep]))
+
+    def _release(self, now: float) -> None:
+        still = []
+        for release, ids, stamp, positions, velocities in sorted(self.pending, key=lambda item: item[2]):
+            ready = release <= now
+            if ready.any():
+                self._update(ids[ready], stamp, positions[ready], velocities[ready])
+            if not ready.all():
+                still.append((release[~ready], ids[~ready], stamp, positions[~ready], velocities[~ready]))
+        self.pending = still
+
+    def _update(self, ids: NDArray, stamp: float, positions: NDArray, velocities: NDArray) -> None:
+        new = np.setdiff1d(ids, self.ids)
+        if len(new):
+            self.ids = np.concatenate([self.ids, new])
+            order = np.argsort(self.ids, kind="stable")
+            self.ids = self.ids[order]
+            self.stamps = np.concatenate([self.stamps, np.full(len(new), -np.inf)])[order]
+            self.positions = np.concatenate([self.positions, np.zeros((len(new), 3))])[order]
+            self.velocities = np.concatenate([self.velocities, np.zeros((len(new), 3))])[order]
+        rows = np.searchsorted(self.ids, ids)
+        newer = stamp > self.stamps[rows]
+        rows = rows[newer]
+        self.stamps[rows] = stamp
+        self.positions[rows] = positions[newer]
+        self.velocities[rows] = velocities[newer]
+
+    def known(self, now: float) -> Traffic:
+        """Every other UAV's newest state released by ``now`` and not older than ``timeout``."""
+        self._release(now)
+        ages = now - self.stamps
+        fresh = (ages >= 0) & (ages <= self.timeout)
+        return Traffic(self.positions[fresh], self.velocities[fresh], ages[fresh],
+                       tuple(self.ids[fresh].tolist()))
