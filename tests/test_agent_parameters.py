@@ -10,7 +10,18 @@ from conftest import REPO
 
 from swarm_node.parameters import ParameterError, parameter_error, validate
 from uav_agent.agent_core import LinkSettings
-from uav_agent.agent_parameters import LINK_FIELDS, PARAMETERS, delay_error, link_values, parse_group
+from uav_agent.agent_parameters import (
+    LINK_FIELDS,
+    PARAMETERS,
+    SAFETY_FIELDS,
+    VEHICLE_PARAMETERS,
+    delay_error,
+    link_values,
+    parse_group,
+    safety_values,
+)
+from uav_agent.safety_filter import SafetySettings
+from world_sim.world_parameters import PARAMETERS as WORLD_PARAMETERS
 
 
 def test_the_link_defaults_are_the_models_and_every_range_is_declared() -> None:
@@ -22,9 +33,20 @@ def test_the_link_defaults_are_the_models_and_every_range_is_declared() -> None:
     assert PARAMETERS["command_output"].choices == ("uav", "swarm_commands")
     assert {name for name, spec in PARAMETERS.items() if spec.read_only} == {
         "uav_id", "formation_config", "seed", "state_input", "command_output", "world_frame", "velocity_setpoint",
-        "max_extrapolation"}
+        "max_extrapolation", "safety_filter", "scenario", "climb_rate_max", "climb_rate_min", "control_period"}
     for name in ("state_timeout", "status_period", "sync_timeout", "setpoint_horizon"):
         assert parameter_error(PARAMETERS[name], 0.0) and not parameter_error(PARAMETERS[name], 0.1), name
+
+
+def test_the_safety_defaults_are_the_filters_and_the_vehicle_parameters_are_the_worlds() -> None:
+    defaults = SafetySettings()
+    for name, field in SAFETY_FIELDS.items():
+        assert PARAMETERS[name].default == getattr(defaults, field) and PARAMETERS[name].minimum == 0.0, name
+    assert safety_values({name: PARAMETERS[name].default for name in SAFETY_FIELDS}) == {
+        field: getattr(defaults, field) for field in SAFETY_FIELDS.values()}
+    for name in VEHICLE_PARAMETERS:
+        assert PARAMETERS[name] is WORLD_PARAMETERS[name], name  # one declaration: the world's
+    assert parameter_error(PARAMETERS["safety_traffic_horizon"], 0.0)
 
 
 def test_communication_delay_is_the_formation_configs_at_minus_one_or_a_delay() -> None:
@@ -57,6 +79,8 @@ def test_the_group_option() -> None:
     ("sync_timeout", "0.0", "> 0"),
     ("communication_delay", "-0.5", "communication_delay: must be >= 0"),
     ("uav_id", "12", "not a node of the formation graph"),
+    ("safety_filter", "true", "safety_filter: needs the parameter scenario"),
+    ("scenario", "/no/such/scenario.yaml", "/no/such/scenario.yaml"),
 ])
 def test_a_bad_start_up_value_ends_the_agent_with_a_message(name: str, value: str, words: str) -> None:
     result = subprocess.run([sys.executable, "-m", "uav_agent.agent_node", "--ros-args", "-p",

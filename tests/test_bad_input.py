@@ -198,11 +198,13 @@ def test_runtime_parameter_changes_are_validated():
 
     from uav_agent.agent_node import AgentNode
 
-    rclpy.init(args=["--ros-args", "-p", f"formation_config:={REPO / 'config' / 'formation.yaml'}"])
+    rclpy.init(args=["--ros-args", "-p", f"formation_config:={REPO / 'config' / 'formation.yaml'}",
+                     "-p", f"scenario:={REPO / 'config' / 'scenario1.yaml'}"])
     try:
         node = AgentNode(2)
         rejected = [Parameter("communication_delay", value=-0.5), Parameter("loss_probability", value=1.5),
-                    Parameter("extra_delay", value="slow"), Parameter("state_timeout", value=0.0)]
+                    Parameter("extra_delay", value="slow"), Parameter("state_timeout", value=0.0),
+                    Parameter("safety_model_margin", value=-1.0), Parameter("safety_filter", value=False)]
         for parameter in rejected:
             result = node.set_parameters([parameter])[0]
             assert not result.successful and result.reason, parameter.name
@@ -210,6 +212,8 @@ def test_runtime_parameter_changes_are_validated():
         assert node.agent.link.tau == pytest.approx(0.35)
         assert node.set_parameters([Parameter("loss_probability", value=0.2)])[0].successful
         assert node.agent.link.loss_probability == pytest.approx(0.2)
+        assert node.set_parameters([Parameter("safety_model_margin", value=30.0)])[0].successful
+        assert node.agent.safety is not None and node.agent.safety.settings.model_margin == 30.0
         node.destroy_node()
     finally:
         rclpy.try_shutdown()

@@ -63,7 +63,8 @@ def test_run_refuses_a_delay_above_the_margin_of_the_derived_formation(tmp_path)
 def test_a_30_uav_scenario_flies_without_a_formation_file(tmp_path):
     out = tmp_path / "run"
     result = subprocess.run([sys.executable, "-m", "swarm_bringup.launcher", "run", "tests/data/swarm30.yaml",
-                             "--algorithm", "straight", "--agents-per-process", "10", "--timeout", "10",
+                             "--algorithm", "straight", "--allow-infeasible", "--agents-per-process", "10",
+                             "--timeout", "10",
                              "--out", str(out)], cwd=REPO, capture_output=True, text=True, timeout=600)
     summary = json.loads((out / "summary.json").read_text())
     assert "formation derived for 30 UAVs" in result.stdout, result.stdout + result.stderr

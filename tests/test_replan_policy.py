@@ -11,7 +11,15 @@ import pytest
 
 from swarm_node.parameters import defaults
 from swarm_planner.mission import TimedPath, plan_swarm
-from swarm_planner.plan_jobs import HeardState, PlanResult, merged_plan, replan_inputs, takeover_inputs, with_margin
+from swarm_planner.plan_jobs import (
+    HeardState,
+    PlanResult,
+    kept_infeasible,
+    merged_plan,
+    replan_inputs,
+    takeover_inputs,
+    with_margin,
+)
 from swarm_planner.planner_parameters import PARAMETERS, options_error, parameter_error
 from swarm_planner.replan_policy import MAX_REPLAN_LEAD, MIN_REPLAN_LEAD, Dispatch, ReplanPolicy, Request, Sync
 from world_sim.obstacles import DynamicObstacles
@@ -316,6 +324,20 @@ def test_a_merged_plan_keeps_the_other_uavs_paths():
     result = PlanResult(replace(job, replanned=tuple(IDS[::-1])), replan, 3.0)
     merged = merged_plan(STRAIGHT, result)
     assert merged.uavs[0] is replan.uavs[-1] and merged.wall_time == 3.0 and merged.method == "straight"
+
+
+def test_a_replanned_uav_whose_new_path_is_infeasible_keeps_its_previous_path():
+    from dataclasses import replace
+
+    policy, _ = _policy(startup_state_wait=0.0)
+    job = policy.next_job(0.0).job
+    replan = plan_swarm(SCENARIO, method="straight", n_waypoints=1)
+    replan = replace(replan, uavs=tuple(replace(uav, cost=replace(uav.cost, feasible=k != 1))
+                                        for k, uav in enumerate(replan.uavs)))
+    result = PlanResult(replace(job, replanned=tuple(IDS)), replan, 3.0)
+    assert kept_infeasible(result) == (IDS[1],)
+    merged = merged_plan(STRAIGHT, result)
+    assert merged.uavs[1] is STRAIGHT.uavs[1] and merged.uavs[0] is replan.uavs[0]
 
 
 def test_the_parameter_table_checks_ranges_choices_and_optimizer_options():

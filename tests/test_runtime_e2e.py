@@ -124,7 +124,8 @@ def test_a_hundred_uavs_fly_a_short_lockstep_run_in_agent_groups(tmp_path):
                     "--size", "16", "--out", str(scenario)], cwd=REPO, check=True, capture_output=True, timeout=120)
     out = tmp_path / "run"
     result = subprocess.run([sys.executable, "-m", "swarm_bringup.launcher", "run", str(scenario),
-                             "--algorithm", "straight", "--model", "double_integrator", "--agents-per-process", "25",
+                             "--algorithm", "straight", "--allow-infeasible", "--model", "double_integrator",
+                             "--agents-per-process", "25",
                              "--timeout", "2", "--out", str(out)], cwd=REPO, capture_output=True, text=True,
                             timeout=600)
     summary = json.loads((out / "summary.json").read_text())

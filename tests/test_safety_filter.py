@@ -14,9 +14,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uav_agent.agent_core import DRAW_LOSS, LinkSettings, message_uniform
+from uav_agent.agent_core import LinkSettings
+from uav_agent.link_draws import DRAW_LOSS, message_uniform, message_uniforms
 from uav_agent.safety_filter import Hazards, MovingObstacles, SafetyFilter, SafetySettings, Traffic, backup_positions
-from uav_agent.traffic import TrafficPicture, message_uniforms
+from uav_agent.traffic import TrafficPicture
 from world_sim import safety
 from world_sim.dynamics import FixedWingModel, FixedWingParams, G
 from world_sim.scenario import parse_scenario
@@ -182,9 +183,10 @@ def test_nominal_passes_unchanged_when_nothing_is_near():
     flt = SafetyFilter(Hazards.of(world(), 0), MODEL, SafetySettings(), PERIOD, 0)
     nominal = np.array([0.3, -0.2, 0.1])
     result = flt.filter(np.array([20000.0, 20000.0, 1000.0]), np.array([50.0, 0.0, 0.0]), nominal)
-    assert not result.changed and not result.fallback
-    np.testing.assert_allclose(result.acceleration, MODEL.saturate_accel(
-        MODEL.initial_state(np.array([[20000.0, 20000.0, 1000.0]]), np.array([[50.0, 0.0, 0.0]])), nominal[None])[0])
+    assert not result.changed and not result.fallback and result.barrier == math.inf
+    np.testing.assert_array_equal(result.acceleration, nominal)
+    near = flt.filter(np.array([20000.0, 1200.0, 1000.0]), np.array([50.0, 0.0, 0.0]), nominal)  # fence in reach
+    assert math.isfinite(near.barrier) and not near.changed
 
 
 def test_settings_are_checked():

@@ -50,6 +50,16 @@ def test_the_clock_waits_for_the_plan_the_awaited_nodes_and_every_agent_then_rep
     assert poll.started and not poll.begin  # begins once
 
 
+def test_an_infeasible_first_plan_is_refused_unless_allowed_and_a_feasible_one_lifts_the_refusal():
+    s = start_up(wait_for_agents=False)  # refusal holds the clock even when nobody is waited for
+    assert s.on_plan(feasible=False) and s.refused and not s.plan_out
+    assert s.poll(0.0, all_commanded=True, reached=True) == Poll(republish=False, begin=False, started=False)
+    assert not s.on_plan(feasible=True) and not s.refused and s.poll(0.0, True, True).begin
+    assert not s.on_plan(feasible=False) and not s.refused  # once the clock runs, plans are not judged here
+    allowed = start_up(allow_infeasible=True)
+    assert not allowed.on_plan(feasible=False) and allowed.plan_out and not allowed.refused
+
+
 def test_the_late_awaited_subscriber_of_the_last_stop_is_reached_only_when_matched():
     """The start-up bug: the monitor was in the graph but its reader not yet matched, so the world
     started and the monitor missed t = 0. Announced is not enough: matched with every compatible."""

@@ -6,7 +6,9 @@ caller's ROS_DOMAIN_ID, with localhost-only discovery unless --multi-host. A mon
 this process follows the UAV states until every UAV has arrived (or collided) or a timeout,
 then stops everything (SIGINT, then SIGTERM/SIGKILL after a grace period; children also die with
 the launcher through PR_SET_PDEATHSIG) and writes OUT/summary.json. Exit code 0 only when every
-UAV reached its goal without collision; 1 on mission failure or a crashed process; 2 on bad input.
+UAV reached its goal without collision; 1 on mission failure or a crashed process; 2 on bad input;
+3 when the world refused the plan (infeasible UAVs without --allow-infeasible: nothing flew); 130
+on SIGINT/SIGTERM.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from swarm_bringup.discovery import DiscoveryServer
 from swarm_bringup.run_description import ProcessSpec, RunDescription, RunError, run_out_dir
 from swarm_bringup.run_options import add_run_arguments
 from swarm_bringup.run_setup import plan_run
-from swarm_bringup.run_summary import mission_succeeded, write_summary
+from swarm_bringup.run_summary import REFUSED, mission_succeeded, write_summary
 from swarm_node.parameters import ParameterError
 from uav_agent.formation_config import ConfigError
 from world_sim.scenario import Scenario, ScenarioError, load_scenario
@@ -36,6 +38,7 @@ from world_sim.scenario import Scenario, ScenarioError, load_scenario
 if TYPE_CHECKING:
     from swarm_bringup.run_monitor import RunOutcome
 
+EXIT_REFUSED = 3  # the plan was refused before the clock started
 GRACE_PERIOD = 5.0  # s a process gets to exit after SIGINT before SIGTERM, then SIGKILL
 PR_SET_PDEATHSIG = 1
 
@@ -188,6 +191,8 @@ def run(args: argparse.Namespace) -> int:
               f"log {child.log_path}:\n{log_tail(child.log_path)}", file=sys.stderr)
     if signalled:
         return 130
+    if outcome.reason == REFUSED:
+        return EXIT_REFUSED
     return 0 if mission_succeeded(summary) and not outcome.crashed else 1
 
 

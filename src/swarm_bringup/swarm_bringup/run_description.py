@@ -35,6 +35,7 @@ import yaml
 
 from swarm_bringup import CONFIG_DIR
 from swarm_bringup.run_options import NODE_KINDS
+from uav_agent.agent_parameters import VEHICLE_PARAMETERS
 from world_sim.scenario import Scenario
 
 DEFAULT_FORMATION = CONFIG_DIR / "formation.yaml"
@@ -182,6 +183,7 @@ def describe_run(scenario: Scenario, scenario_path: Path, args: argparse.Namespa
         world["control_period"] = float(args.control_period)
     if args.model:
         world["dynamics_model"] = args.model
+    world["allow_infeasible"] = bool(args.allow_infeasible)
     planner: dict[str, Any] = dict(common)
     if args.algorithm:
         planner["algorithm"] = args.algorithm
@@ -205,8 +207,9 @@ def describe_run(scenario: Scenario, scenario_path: Path, args: argparse.Namespa
                                  parameters={**planner, **overrides.get("planner", {})}, params_file=params,
                                  env=env, stop_group="planner"))
     batched = args.agents_per_process > 1 and args.agent_topics == "swarm"  # every agent process, even of one
-    agent = {"formation_config": str(formation), **overrides.get("agent", {})}
-    grouped = {"formation_config": str(formation),
+    safety = agent_safety(args, scenario_file, overrides.get("world_sim", {}))
+    agent = {"formation_config": str(formation), **safety, **overrides.get("agent", {})}
+    grouped = {"formation_config": str(formation), **safety,
                **({"state_input": "swarm_states", "command_output": "swarm_commands"} if batched else {}),
                **overrides.get("agent", {})}
     for group in agent_groups([int(i) for i in scenario.uav_ids], args.agents_per_process):
@@ -229,6 +232,17 @@ def describe_run(scenario: Scenario, scenario_path: Path, args: argparse.Namespa
         env=env)
     return RunDescription(scenario, scenario_path, out, tuple(processes), monitor, float(timeout), float(rtf),
                           args.stepping, formation, derive, batched, env)
+
+
+def agent_safety(args: argparse.Namespace, scenario_file: str, world: dict[str, Any]) -> dict[str, Any]:
+    """The agents' safety filter parameters: on/off, the world's scenario, vehicle limits and control period."""
+    fixed_wing = (args.model or "fixed_wing") == "fixed_wing"
+    if args.safety_filter == "on" and not fixed_wing:
+        raise RunError(f"--safety-filter on: the filter models the fixed wing, not --model {args.model}")
+    on = fixed_wing and args.safety_filter != "off"
+    period = args.control_period if args.control_period is not None else lockstep_period(args.params)
+    return {"safety_filter": on, "scenario": scenario_file, "control_period": float(period),
+            **{name: world[name] for name in VEHICLE_PARAMETERS if name in world}}
 
 
 def run_context(args: argparse.Namespace, rtf: float, scenario_path: Path) -> str:

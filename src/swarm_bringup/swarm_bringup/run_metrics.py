@@ -38,6 +38,8 @@ class RunTrace:
     deviations: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 3)))  # (S, N, 3) ξ, nan: none
     plan_ids: tuple[int, ...] = ()
     wall_time: float = float("nan")
+    filter_activity: dict[int, tuple[int, int, int, float]] = field(default_factory=dict)  # uav id: counts, peak
+    fallback_times: tuple[float, ...] = ()  # s, the fallback instants the statuses reported
 
 
 class TraceBuilder:
@@ -49,6 +51,16 @@ class TraceBuilder:
         self.formation: list[tuple[float, float]] = []
         self.deviations: dict[float, NDArray] = {}
         self.plan_ids: list[int] = []
+        self.filter_activity: dict[int, tuple[int, int, int, float]] = {}
+        self.fallback_times: set[float] = set()
+
+    def add_safety(self, uav_id: int, commands: int, changes: int, fallbacks: int, max_deviation: float,
+                   last_fallback: float) -> None:
+        """A formation status's safety filter counts (the newest per UAV wins: they only grow)."""
+        if uav_id in self.index and commands >= self.filter_activity.get(uav_id, (0,))[0]:
+            self.filter_activity[uav_id] = (commands, changes, fallbacks, max_deviation)
+        if np.isfinite(last_fallback):
+            self.fallback_times.add(float(last_fallback))
 
     def add_state(self, time: float, uav_id: int, position: tuple[float, float, float], mode: int) -> None:
         """One UAV's state (ids outside the scenario ignored)."""
@@ -97,7 +109,8 @@ class TraceBuilder:
         stamps = sorted(t for t in self.deviations if t <= until)
         deviations = np.array([self.deviations[t] for t in stamps]).reshape(-1, len(self.index), 3)
         return RunTrace(np.array(complete), positions, modes, formation[:, 1], formation[:, 0],
-                        np.array(stamps, dtype=float), deviations, tuple(self.plan_ids), wall_time)
+                        np.array(stamps, dtype=float), deviations, tuple(self.plan_ids), wall_time,
+                        dict(self.filter_activity), tuple(sorted(self.fallback_times)))
 
 
 def formation_graph(config: FormationConfig) -> tuple[list[tuple[int, int]], int | None]:
@@ -148,6 +161,7 @@ def run_metrics(trace: RunTrace, scenario: Scenario, formation_settle_time: floa
     if len(scenario.dynamic_obstacles):
         obstacle = np.minimum(obstacle, safety.dynamic_clearance(scenario, positions, times).min(axis=(1, 2)))
     separation = safety.uav_separations(positions).min(axis=(1, 2)) if len(ids) > 1 else np.full(len(times), np.inf)
+    fence = safety.geofence_margin(scenario, positions).min(axis=1)
     settled = trace.formation_times >= formation_settle_time
     formation = trace.formation_errors[settled]
     sim_time = float(times[-1] - times[0])
@@ -163,6 +177,8 @@ def run_metrics(trace: RunTrace, scenario: Scenario, formation_settle_time: floa
         "min_uav_separation_m": _finite(separation.min()),
         "min_terrain_clearance_m": _finite(terrain.min()),
         "min_obstacle_clearance_m": _finite(obstacle.min()),
+        "safety": safety_block(trace, scenario, {"terrain": terrain.min(axis=1), "obstacle": obstacle,
+                                                 "separation": separation, "geofence": fence}),
         "formation_rms_error_m": _finite(np.sqrt(np.mean(formation**2))) if len(formation) else None,
         "formation_max_error_m": _finite(formation.max()) if len(formation) else None,
         **(relative_formation_metrics(trace, ids, *graph, settle_time=formation_settle_time) if graph else {}),
@@ -171,6 +187,30 @@ def run_metrics(trace: RunTrace, scenario: Scenario, formation_settle_time: floa
         "wall_time_s": _finite(trace.wall_time),
         "real_time_factor": _finite(sim_time / trace.wall_time) if trace.wall_time > 0 else None,
     }
+
+
+def safety_block(trace: RunTrace, scenario: Scenario, clearances: dict[str, NDArray]) -> dict[str, Any]:
+    """Per limit (terrain_clearance, obstacle_distance, uav_distance, the geofence at 0): the smallest
+    margin (clearance − limit, m), how many times the swarm went below it (each entry counted once)
+    and for how long (s); and the safety filter's activity from the formation statuses."""
+    limits = {"terrain": scenario.safety.terrain, "obstacle": scenario.safety.obstacle,
+              "separation": scenario.safety.uav, "geofence": 0.0}
+    steps = np.diff(trace.times, append=trace.times[-1])
+    block: dict[str, Any] = {}
+    for name, limit in limits.items():
+        margin = clearances[name] - limit
+        below = margin < 0
+        block[name] = {"limit_m": float(limit), "min_margin_m": _finite(margin.min()),
+                       "breaches": int(np.count_nonzero(below & ~np.concatenate([[False], below[:-1]]))),
+                       "time_below_s": float(steps[below].sum())}
+    counts = np.array([trace.filter_activity[i][:3] for i in sorted(trace.filter_activity)]).reshape(-1, 3)
+    commands, changes, fallbacks = (int(c) for c in counts.sum(axis=0))
+    block["filter"] = {
+        "agents_reporting": len(trace.filter_activity), "commands": commands, "changed": changes,
+        "changed_fraction": changes / commands if commands else None, "fallbacks": fallbacks,
+        "largest_change_m_s2": max((a[3] for a in trace.filter_activity.values()), default=None),
+        "fallback_instants_s": list(trace.fallback_times)}
+    return block
 
 
 def _finite(value: float) -> float | None:

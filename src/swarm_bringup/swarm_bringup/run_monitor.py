@@ -1,7 +1,10 @@
 """The run monitor: follows the UAV states of a run (/swarm/states) until it is over, then writes summary.json.
 
 A run is over when every UAV has arrived or collided, when the simulated time passes the
-timeout, when a process died (the launcher's children), or on SIGINT/SIGTERM. The collected
+timeout, when a process died (the launcher's children), when the world refused the plan
+(/world/events KIND_PLAN_REFUSED: infeasible UAVs and no ``allow_infeasible``; stop reason
+REFUSED), or on SIGINT/SIGTERM. Each infeasible UAV of a plan (KIND_PLAN_INFEASIBLE) is printed as
+it is announced, before the clock starts, and listed in summary.json's ``plan_infeasible``. The collected
 states are turned into the run's metrics by swarm_bringup.run_metrics. The monitor subscribes
 reliably (every state and formation status of the run, so that the metrics of a lockstep run are
 the same every time) and takes every ready message between its checks of the run (every 0.1 s of
@@ -32,11 +35,12 @@ from rclpy.parameter import Parameter as RosParameter
 import swarm_topics as topics
 from swarm_bringup.bringup_parameters import MONITOR_PARAMETERS
 from swarm_bringup.run_metrics import TraceBuilder, formation_graph, run_metrics
-from swarm_bringup.run_summary import mission_succeeded, write_summary
-from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmPlan, SwarmState
+from swarm_bringup.run_summary import REFUSED, mission_succeeded, write_summary
+from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmEvent, SwarmPlan, SwarmState
 from swarm_node import lifecycle
 from swarm_node.parameters import ParameterError
 from swarm_node.ros_parameters import declare
+from swarm_planner.mission.diagnosis import Violation
 from swarm_topics.swarm_states import unpack_swarm_state
 from uav_agent.formation_config import ConfigError, load_config
 from world_sim.messages import seconds_of
@@ -44,6 +48,14 @@ from world_sim.scenario import ScenarioError, load_scenario
 from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED
 
 DRAIN_TIME = 0.5  # wall s to take the last states and statuses after the run is over
+
+
+def infeasible_line(event: SwarmEvent) -> str:
+    """One infeasible UAV of a plan event, e.g. ``UAV 12: terrain on leg 2: 140.0 m below the clearance``."""
+    if event.constraint == "unknown":
+        return f"UAV {event.uav_id}: infeasible (no diagnosis in the plan)"
+    return f"UAV {event.uav_id}: " + Violation(event.constraint, int(event.leg), float(event.distance),
+                                               int(event.other_id)).describe()
 
 
 @dataclass
@@ -76,6 +88,19 @@ class RunMonitor(Node):
                 self.create_subscription(FormationStatus, topics.uav_formation_status(int(uav_id)),
                                          self._on_formation, topics.STATUS_QOS)
         self.create_subscription(SwarmPlan, topics.PLAN, self._on_plan, topics.PLAN_QOS)
+        self.create_subscription(SwarmEvent, topics.EVENTS, self._on_event, topics.EVENT_QOS)
+        self.infeasible: list[str] = []  # the plans' infeasible UAVs, as announced
+        self.refused = False
+
+    def _on_event(self, msg: SwarmEvent) -> None:
+        if msg.kind == SwarmEvent.KIND_PLAN_INFEASIBLE:
+            line = infeasible_line(msg)
+            self.infeasible.append(line)
+            print(f"swarm run: plan: {line}", flush=True)
+        elif msg.kind == SwarmEvent.KIND_PLAN_REFUSED:
+            self.refused = True
+            print(f"swarm run: plan {msg.other_id} refused: {msg.uav_id} infeasible UAVs (nothing flies; "
+                  "--allow-infeasible flies it with the safety filter)", flush=True)
 
     def _on_states(self, msg: SwarmState) -> None:
         try:
@@ -88,6 +113,9 @@ class RunMonitor(Node):
         self.trace.add_states(stamp, states.uav_ids, states.positions, states.modes)
 
     def _on_formation(self, msg: FormationStatus) -> None:
+        if msg.safety_active:
+            self.trace.add_safety(msg.uav_id, msg.safety_commands, msg.safety_changes, msg.safety_fallbacks,
+                                  msg.safety_max_deviation, msg.safety_last_fallback)
         if np.isfinite(msg.formation_error):
             deviation = msg.plan_deviation
             self.trace.add_formation(seconds_of(msg.header.stamp), msg.formation_error, msg.uav_id,
@@ -127,6 +155,10 @@ def follow_run(node: RunMonitor, executor: EventsExecutor, stopped: threading.Ev
         if crashed:
             reason = "process exited"
             break
+        if node.refused:
+            reason = REFUSED
+            _drain(executor)
+            break
         if started_at is None and node.sim_time > 0:
             started_at = time.monotonic()
         modes = node.trace.latest_modes()
@@ -146,6 +178,7 @@ def follow_run(node: RunMonitor, executor: EventsExecutor, stopped: threading.Ev
     summary = run_metrics(node.trace.build(wall_time=wall, until=timeout), node.scenario, graph=node.graph)
     summary.update(json.loads(settings["context"]))
     summary["stop_reason"] = reason
+    summary["plan_infeasible"] = node.infeasible
     return RunOutcome(summary, reason, crashed)
 
 

@@ -80,6 +80,12 @@ OPTIONS = (
     RunOption("seed", "planner seed (default: the planner's)", non_negative_int),
     RunOption("model", f"vehicle model of world_sim, one of {', '.join(MODELS)} (default: world_sim's)",
               _choice(*MODELS)),
+    RunOption("safety_filter", "on|off: every agent filters its commands through the safety filter "
+                               "(uav_agent.safety_filter; default on; it models the fixed wing: off with --model "
+                               "double_integrator)", _choice("on", "off"), metavar="on|off"),
+    RunOption("allow_infeasible", "fly a plan with infeasible UAVs (the planner's diagnosis) and leave the rest to "
+                                  "the safety filter; default: refuse it before the clock starts (exit code 3)",
+              _boolean, False, flag=True),
     RunOption("params", "ROS parameter file of all nodes (default config/swarm_params.yaml)", Path,
               CONFIG_DIR / "swarm_params.yaml"),
     RunOption("formation", "formation/consensus configuration of the agents (default: config/formation.yaml when "

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+REFUSED = "plan refused (infeasible UAVs; --allow-infeasible flies it)"  # the stop reason of a refused plan
+
 
 def mission_succeeded(summary: dict) -> bool:
     """Every UAV reached its goal and none collided."""

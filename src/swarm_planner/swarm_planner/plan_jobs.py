@@ -137,9 +137,19 @@ def takeover_inputs(states: Sequence[HeardState], start_time: float, scenario: S
                       other_ids=[int(scenario.uav_ids[k]) for k in range(len(states)) if k not in flying])
 
 
-def merged_plan(previous: SwarmPlan, result: PlanResult) -> SwarmPlan:
-    """The current plan with the replanned UAVs' new paths (the others keep theirs)."""
+def kept_infeasible(result: PlanResult) -> tuple[int, ...]:
+    """The replanned UAVs whose new path is infeasible: :func:`merged_plan` keeps their previous path."""
     assert result.plan is not None
-    fresh = dict(zip(result.job.replanned, result.plan.uavs, strict=True))
+    return tuple(uav_id for uav_id, uav in zip(result.job.replanned, result.plan.uavs, strict=True)
+                 if not uav.cost.feasible)
+
+
+def merged_plan(previous: SwarmPlan, result: PlanResult) -> SwarmPlan:
+    """The current plan with the replanned UAVs' new paths (the others keep theirs); a UAV whose new path
+    is infeasible keeps its previous one too (:func:`kept_infeasible`; the safety filter flies either)."""
+    assert result.plan is not None
+    kept = set(kept_infeasible(result))
+    fresh = {uav_id: uav for uav_id, uav in zip(result.job.replanned, result.plan.uavs, strict=True)
+             if uav_id not in kept}
     return replace(previous, uavs=tuple(fresh.get(uav.uav_id, uav) for uav in previous.uavs),
                    start_time=result.job.start_time, wall_time=result.wall, method=result.job.algorithm)

@@ -43,6 +43,7 @@ from swarm_planner.plan_jobs import (
     PlanInputs,
     PlanJob,
     PlanResult,
+    kept_infeasible,
     merged_plan,
     replan_inputs,
     takeover_inputs,
@@ -226,6 +227,10 @@ class ReplanPolicy:
             self.current_plan, self.last_plan_wall = result.plan, result.wall
         else:
             assert self.current_plan is not None
+            kept = kept_infeasible(result)
+            if kept:
+                self.log("warning", f"replan {job.plan_id}: UAVs {list(kept)} came out infeasible and keep their "
+                                    "previous paths")
             self.current_plan = merged_plan(self.current_plan, result)
         self.threat_time = math.inf
         self.published_plan_id, self.pending = job.plan_id, None

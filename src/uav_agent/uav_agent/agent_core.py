@@ -38,29 +38,13 @@ from numpy.typing import NDArray
 from uav_agent.consensus import NeighbourHistories, StateHistory
 from uav_agent.formation_config import FormationConfig
 from uav_agent.formation_controller import agent_formation_accel, leader_corrected
+from uav_agent.link_draws import DRAW_JITTER, DRAW_LOSS, message_uniform
+from uav_agent.safety_filter import FilterResult, MovingObstacles, SafetyFilter
+from uav_agent.traffic import TrafficPicture
 from world_sim.timed_path import TimedPath
 from world_sim.uav_modes import MODE_FLYING
 
 DROP_REASONS = ("invalid", "unknown_id", "stale", "injected_loss", "plans_rejected")
-_MASK64 = (1 << 64) - 1
-DRAW_LOSS, DRAW_JITTER = 0, 1
-
-
-def _splitmix64(value: int) -> int:
-    value = (value + 0x9E3779B97F4A7C15) & _MASK64
-    value = ((value ^ (value >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
-    value = ((value ^ (value >> 27)) * 0x94D049BB133111EB) & _MASK64
-    return value ^ (value >> 31)
-
-
-def message_uniform(seed: int, receiver: int, sender: int, stamp: float, draw: int) -> float:
-    """A uniform number in [0, 1) determined by one message's identity (SplitMix64 hash chain)."""
-    state = 0
-    for part in (seed, receiver, sender, round(stamp * 1e9), draw):
-        state = _splitmix64(state ^ (int(part) & _MASK64))
-    return (state >> 11) * 2.0**-53
-
-
 @dataclass(frozen=True)
 class LinkSettings:
     """Emulated link quality on receive, and the agent's acceptance rules (s)."""
@@ -95,6 +79,7 @@ class AgentCommand:
     leader_heard: bool  # the reference moved with the leader's received state (reference "leader")
     velocity_disagreement: float  # m/s, mean |v_n - v_m| over heard neighbours (nan if none)
     neighbours_heard: tuple[int, ...]
+    safety: FilterResult | None = None  # what the safety filter did (None: it is off)
 
 
 def _finite(*arrays: NDArray) -> bool:
@@ -154,6 +139,43 @@ class FormationAgent:
         self.position: NDArray | None = None
         self.velocity: NDArray | None = None
         self.state_time: float | None = None
+        self.safety: SafetyFilter | None = None
+        self.traffic: TrafficPicture | None = None
+        self.obstacles: tuple[float, MovingObstacles] | None = None  # (stamp, as observed)
+        self.safety_peak_deviation = 0.0  # m/s², the largest change the filter made
+        self.last_fallback = math.nan  # s, the stamp of the latest fallback
+
+    def enable_safety(self, safety: SafetyFilter | None, traffic_timeout: float) -> None:
+        """Filter every command through ``safety`` (None: off); the other UAVs' states then come from
+        :meth:`on_swarm_states` through this agent's link emulation (uav_agent.traffic)."""
+        self.safety = safety
+        if safety is None:
+            self.traffic = None
+        elif self.traffic is None:
+            self.traffic = TrafficPicture(self.uav_id, self.link, self.seed, traffic_timeout)
+        else:
+            self.traffic.timeout = float(traffic_timeout)
+
+    def on_swarm_states(self, stamp: float, ids: NDArray, positions: NDArray, velocities: NDArray) -> None:
+        """Every UAV's state of ``stamp`` (/swarm/states), for the safety filter's traffic picture."""
+        if self.traffic is not None:
+            self.traffic.link = self.link
+            self.traffic.receive(stamp, ids, positions, velocities)
+
+    def on_obstacles(self, stamp: float, centres: NDArray, velocities: NDArray, radii: NDArray) -> None:
+        """The moving obstacles as observed at ``stamp`` (/world/obstacles): axes (M, 2), velocities (M, 2)."""
+        if self.obstacles is None or stamp >= self.obstacles[0]:
+            self.obstacles = (stamp, MovingObstacles(np.asarray(centres, float).reshape(-1, 2),
+                                                     np.asarray(velocities, float).reshape(-1, 2),
+                                                     np.asarray(radii, float).reshape(-1), np.zeros(len(radii))))
+
+    def _moving_obstacles(self, now: float) -> MovingObstacles:
+        """The newest observation stamped before ``now`` (a lockstep round trip separates the two: the
+        same observation whatever the transport's timing), aged to ``now``."""
+        if self.obstacles is None or self.obstacles[0] >= now:
+            return MovingObstacles.none()
+        stamp, seen = self.obstacles
+        return MovingObstacles(seen.centres, seen.velocities, seen.radii, np.full(len(seen.radii), now - stamp))
 
     # ---- inputs
     def _timed_path(self, times: NDArray, waypoints: NDArray) -> TimedPath | None:
@@ -286,5 +308,13 @@ class FormationAgent:
             self.config.formation_gains)
         disagreement = float(np.linalg.norm(neighbour_velocities - own[1], axis=1).mean()) if k else math.nan
         deviation = position - np.asarray(slot.position, float)
-        return AgentCommand(np.asarray(accel, float), math.sqrt(deviation @ deviation), deviation, leader_heard,
-                            disagreement, tuple(heard))
+        accel, safety = np.asarray(accel, float), None
+        if self.safety is not None and self.traffic is not None:
+            safety = self.safety.filter(position, velocity, accel, self.traffic.known(now),
+                                        self._moving_obstacles(now))
+            accel = safety.acceleration
+            self.safety_peak_deviation = max(self.safety_peak_deviation, safety.deviation)
+            if safety.fallback:
+                self.last_fallback = now
+        return AgentCommand(accel, math.sqrt(deviation @ deviation), deviation, leader_heard,
+                            disagreement, tuple(heard), safety)

@@ -23,7 +23,15 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 
 import swarm_topics as topics
-from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmCommand, SwarmPlan, SwarmState, UavState
+from swarm_msgs.msg import (
+    FormationStatus,
+    FormationStatusArray,
+    ObstacleSet,
+    SwarmCommand,
+    SwarmPlan,
+    SwarmState,
+    UavState,
+)
 from swarm_topics.swarm_states import unpack_swarm_state
 from uav_agent.agent_core import AgentCommand, timed_plan
 from uav_agent.batch_completion import Acceleration, Batch, BatchCompletion
@@ -31,6 +39,8 @@ from uav_agent.frames import body_to_world
 from world_sim.messages import nanoseconds_of, seconds_of
 from world_sim.timed_path import TimedPath
 
+SwarmHandler = Callable[[Time, np.ndarray, np.ndarray, np.ndarray], None]  # stamp, ids, positions, velocities
+ObstacleHandler = Callable[[Time, np.ndarray, np.ndarray, np.ndarray], None]  # stamp, centres, velocities, radii
 PLANS_KEPT = 4  # swarm plans kept by id (the one in force and the ones announced after it)
 
 
@@ -79,20 +89,50 @@ class StateRouter:
 
     def __init__(self) -> None:
         self.handlers: dict[int, list[Callable[[StateSample], None]]] = {}
+        self.swarm_handlers: list[SwarmHandler] = []
+        self.obstacle_handlers: list[ObstacleHandler] = []
         self.batched_node: Node | None = None  # the node holding the /swarm/states subscription
         self.malformed = 0
 
-    def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None], batched: bool) -> None:
-        """``handler`` gets every state of ``uav_id`` (the first listener's node holds the subscription)."""
-        if batched and self.batched_node is None:
+    def _subscribe_swarm(self, node: Node) -> None:
+        if self.batched_node is None:
             self.batched_node = node
             node.create_subscription(SwarmState, topics.SWARM_STATES, self._dispatch_all, topics.CONTROL_QOS)
+
+    def listen(self, node: Node, uav_id: int, handler: Callable[[StateSample], None], batched: bool) -> None:
+        """``handler`` gets every state of ``uav_id`` (the first listener's node holds the subscription)."""
+        if batched:
+            self._subscribe_swarm(node)
         if uav_id not in self.handlers:
             self.handlers[uav_id] = []
             if not batched:
                 node.create_subscription(UavState, topics.uav_state(uav_id), partial(self._dispatch, uav_id),
                                          topics.CONTROL_QOS)
         self.handlers[uav_id].append(handler)
+
+    def listen_swarm(self, node: Node, on_states: SwarmHandler, on_obstacles: ObstacleHandler) -> None:
+        """The safety filter's inputs: ``on_states(stamp, ids, positions, velocities)`` with every
+        /swarm/states message (before its rows go to the per-UAV handlers), ``on_obstacles(stamp,
+        centres, velocities, radii)`` with the moving obstacles of every /world/obstacles message."""
+        self._subscribe_swarm(node)
+        if not self.obstacle_handlers:
+            node.create_subscription(ObstacleSet, topics.OBSTACLES, self._dispatch_obstacles, topics.CONTROL_QOS)
+        self.swarm_handlers.append(on_states)
+        self.obstacle_handlers.append(on_obstacles)
+
+    def _dispatch_obstacles(self, msg: ObstacleSet) -> None:
+        moving = msg.dynamic_obstacles
+        centres = np.array([[o.position.x, o.position.y] for o in moving]).reshape(-1, 2)
+        velocities = np.array([[o.velocity.x, o.velocity.y] for o in moving]).reshape(-1, 2)
+        radii = np.array([o.radius for o in moving], dtype=float)
+        if not (np.isfinite(centres).all() and np.isfinite(velocities).all() and np.isfinite(radii).all()):
+            self.malformed += 1
+            if self.batched_node is not None:
+                self.batched_node.get_logger().warn(f"dropped an obstacle set (non-finite fields; {self.malformed} "
+                                                    "malformed so far)", throttle_duration_sec=5.0)
+            return
+        for handler in self.obstacle_handlers:
+            handler(msg.header.stamp, centres, velocities, radii)
 
     def _dispatch(self, uav_id: int, msg: UavState) -> None:
         sample = StateSample.from_state(msg)
@@ -108,6 +148,8 @@ class StateRouter:
                 self.batched_node.get_logger().warn(f"dropped a swarm state ({error}; {self.malformed} so far)",
                                                     throttle_duration_sec=5.0)
             return
+        for on_states in self.swarm_handlers:
+            on_states(msg.header.stamp, states.uav_ids, states.positions, states.velocities)
         for row, uav_id in enumerate(states.uav_ids.tolist()):
             handlers = self.handlers.get(uav_id)
             if handlers:
@@ -251,8 +293,9 @@ class AgentOutputs:
 
 
 def formation_status(uav_id: int, stamp: Time, command: AgentCommand | None, mode: int, dropped: Counter[str],
-                     tau: float) -> FormationStatus:
-    """The swarm_msgs/FormationStatus of an answer (``command`` None: no command, the figures are nan)."""
+                     tau: float, safety: SafetyTally | None = None) -> FormationStatus:
+    """The swarm_msgs/FormationStatus of an answer (``command`` None: no command, the figures are nan;
+    ``safety``: the filter's counts, None when it is off)."""
     status = FormationStatus(
         uav_id=uav_id, consensus_delay=float(tau), mode=mode,
         formation_error=float(command.formation_error) if command else float("nan"),
@@ -266,8 +309,31 @@ def formation_status(uav_id: int, stamp: Time, command: AgentCommand | None, mod
         status.plan_deviation.x, status.plan_deviation.y, status.plan_deviation.z = map(float, command.plan_deviation)
     else:
         status.plan_deviation.x = status.plan_deviation.y = status.plan_deviation.z = float("nan")
+    result = command.safety if command else None
+    if safety is not None:
+        status.safety_active = True
+        status.safety_commands, status.safety_changes, status.safety_fallbacks = \
+            safety.commands, safety.changes, safety.fallbacks
+        status.safety_max_deviation, status.safety_last_fallback = float(safety.max_deviation), \
+            float(safety.last_fallback)
+    status.safety_deviation = status.safety_barrier = float("nan")
+    if result is not None:
+        status.safety_changed, status.safety_fallback, status.safety_binding = \
+            bool(result.changed), bool(result.fallback), result.binding
+        status.safety_deviation, status.safety_barrier = float(result.deviation), float(result.barrier)
     status.header.stamp = stamp
     return status
+
+
+@dataclass(frozen=True)
+class SafetyTally:
+    """The safety filter's counts for a formation status."""
+
+    commands: int
+    changes: int
+    fallbacks: int
+    max_deviation: float  # m/s²
+    last_fallback: float  # s (nan: none)
 
 
 def accel_command(stamp: Time, acceleration: Acceleration, frame: str) -> AccelStamped:

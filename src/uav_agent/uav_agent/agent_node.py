@@ -28,6 +28,7 @@ on /uavN/cmd_vel, for autopilots that take velocities.
 
 from __future__ import annotations
 
+import functools
 import sys
 import time
 from collections.abc import Callable
@@ -48,15 +49,25 @@ from swarm_node.ros_parameters import declare
 from uav_agent import agent_io
 from uav_agent.agent_core import AgentCommand, FormationAgent, LinkSettings
 from uav_agent.agent_io import CommandBatch, PlanStore, StateRouter, StateSample
-from uav_agent.agent_parameters import PARAMETERS, delay_error, link_values, parse_group
+from uav_agent.agent_parameters import PARAMETERS, delay_error, link_values, parse_group, safety_values
 from uav_agent.batch_completion import Acceleration
 from uav_agent.formation_config import load_config
 from uav_agent.input_sync import InputSync, OwnState
+from uav_agent.safety_filter import Hazards, SafetyFilter, SafetySettings
+from world_sim.dynamics import FixedWingModel, FixedWingParams
 from world_sim.messages import nanoseconds_of, seconds_of
+from world_sim.scenario import Scenario, load_scenario
 
 WATCHDOG_PERIOD = 0.1  # wall s between checks of the sync timeout, stale batches and a silent world
 LastCommand = tuple[Time, Acceleration, np.ndarray]  # stamp, acceleration, own velocity (for the setpoint)
 _wall = time.monotonic  # the node's one reading of the wall clock (s), passed into InputSync and the batch
+TRAFFIC_INPUT = -1  # InputSync's pseudo input: the /swarm/states of the stamp (the safety filter's traffic)
+
+
+@functools.cache
+def _scenario(path: str) -> Scenario:
+    """The scenario of the safety filter, loaded once per process (grouped agents share it)."""
+    return load_scenario(path)
 
 
 class AgentNode(Node):
@@ -75,8 +86,15 @@ class AgentNode(Node):
         self.plan_store = plan_store or PlanStore()
         self.plans = self.plan_store.plans  # {plan id: {uav id: (times, waypoints)}}, shared by the process
         self.applied_plan: int | None = None
+        state_input = values["state_input"]
+        traffic_input = (TRAFFIC_INPUT,) if values["safety_filter"] and state_input != "swarm_states" else ()
         self.sync: InputSync[StateSample, LastCommand] = InputSync(
-            tuple(self.agent.input_ids), plan_known=lambda plan_id: plan_id in self.plans)
+            tuple(self.agent.input_ids) + traffic_input, plan_known=lambda plan_id: plan_id in self.plans)
+        self.vehicle = FixedWingModel(FixedWingParams(
+            climb_min=float(values["climb_rate_min"]), climb_max=float(values["climb_rate_max"]),
+            cruise_speed=_scenario(values["scenario"]).cruise_speed)) if values["scenario"] else None
+        if values["safety_filter"] and self.vehicle is None:
+            raise ValueError("parameter safety_filter: needs the parameter scenario (the world's scenario file)")
         self._apply_settings(values)
         self.add_post_set_parameters_callback(lambda _params: self._apply_settings(
             {name: self.get_parameter(name).value for name in PARAMETERS}))
@@ -84,11 +102,12 @@ class AgentNode(Node):
         batch = (batch or CommandBatch()) if values["command_output"] == "swarm_commands" else None
         self.out = agent_io.AgentOutputs(self, self.uav_id, batch, bool(values["velocity_setpoint"]),
                                          self.world_frame or "world")
-        state_input = values["state_input"]
-        router = (router or StateRouter()) if state_input != "odometry" else None
+        router = router or StateRouter()
+        if values["safety_filter"]:
+            router.listen_swarm(self, self._on_swarm_states, self._on_obstacles)
         for uav_id in (self.uav_id, *self.agent.input_ids):
             handle = self._on_own_state if uav_id == self.uav_id else self._on_neighbour_state
-            if router is not None:
+            if state_input != "odometry":
                 router.listen(self, uav_id, handle, batched=state_input == "swarm_states")
             else:
                 self.create_subscription(Odometry, topics.uav_odom(uav_id), partial(self._on_odometry, uav_id, handle),
@@ -102,6 +121,25 @@ class AgentNode(Node):
                             values["status_period"])
         self.setpoint_horizon = float(values["setpoint_horizon"])
         self.agent.link = LinkSettings(**link_values(values, self.config.tau))
+        safety = None
+        if values["safety_filter"] and self.vehicle is not None:
+            scenario = _scenario(values["scenario"])
+            settings = SafetySettings(**safety_values(values))
+            safety = SafetyFilter(Hazards.of(scenario, self.uav_id), self.vehicle, settings,
+                                  float(values["control_period"]), self.uav_id)
+            if self.agent.safety is not None:  # the counts run on across a change of the settings
+                safety.commands, safety.changes = self.agent.safety.commands, self.agent.safety.changes
+                safety.fallbacks = self.agent.safety.fallbacks
+        self.agent.enable_safety(safety, float(values["safety_traffic_timeout"]))
+
+    def _on_swarm_states(self, stamp: Time, ids: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> None:
+        """Every UAV's state of one stamp: the safety filter's traffic (before any own state of it is answered)."""
+        self.agent.on_swarm_states(seconds_of(stamp), ids, positions, velocities)
+        self.sync.neighbour_state(TRAFFIC_INPUT, nanoseconds_of(stamp))
+        self._try_command(_wall())
+
+    def _on_obstacles(self, stamp: Time, centres: np.ndarray, velocities: np.ndarray, radii: np.ndarray) -> None:
+        self.agent.on_obstacles(seconds_of(stamp), centres, velocities, radii)
 
     def _on_odometry(self, uav_id: int, handle: Callable[[StateSample], None], msg: Odometry) -> None:
         """Translate an odometry message into a state sample (dropped and counted if unusable)."""
@@ -171,7 +209,12 @@ class AgentNode(Node):
 
     def _status(self, stamp: Time, command: AgentCommand | None, mode: int) -> FormationStatus:
         """The formation status of an answer (or of holding)."""
-        return agent_io.formation_status(self.uav_id, stamp, command, mode, self.agent.dropped, self.agent.link.tau)
+        safety, tally = self.agent.safety, None
+        if safety is not None:
+            tally = agent_io.SafetyTally(safety.commands, safety.changes, safety.fallbacks,
+                                         self.agent.safety_peak_deviation, self.agent.last_fallback)
+        return agent_io.formation_status(self.uav_id, stamp, command, mode, self.agent.dropped, self.agent.link.tau,
+                                         tally)
 
     def _watchdog(self) -> None:
         wall = _wall()

@@ -13,12 +13,23 @@ from collections.abc import Mapping, Sequence
 
 from swarm_node.parameters import Parameter, table
 from uav_agent.agent_core import LinkSettings
+from uav_agent.safety_filter import SafetySettings
+from world_sim.world_parameters import PARAMETERS as WORLD_PARAMETERS
 
 STATE_INPUTS = ("swarm", "swarm_states", "odometry")
 COMMAND_OUTPUTS = ("uav", "swarm_commands")
 FORMATION_DELAY = -1.0  # communication_delay: the formation config's consensus.tau
 
 _LINK = LinkSettings()
+_SAFETY = SafetySettings()
+
+SAFETY_FIELDS = {  # parameter -> SafetySettings field
+    "safety_decay_rate": "decay_rate", "safety_traffic_horizon": "traffic_horizon",
+    "safety_model_margin": "model_margin", "safety_age_growth": "age_growth",
+    "safety_obstacle_speed_change": "obstacle_speed_change", "safety_traffic_timeout": "traffic_timeout",
+    "safety_tolerance": "tolerance",
+}
+VEHICLE_PARAMETERS = ("climb_rate_max", "climb_rate_min", "control_period")  # the world's, passed by the run
 
 LINK_FIELDS = {  # parameter -> LinkSettings field
     "communication_delay": "tau", "extra_delay": "extra_delay", "delay_jitter": "delay_jitter",
@@ -67,6 +78,25 @@ PARAMETERS = table((
               read_only=True),
     Parameter("blend_time", _LINK.blend_time, "Corner blending time of the reference path, s (>= 0; from the next "
               "plan on)", minimum=0.0),
+    Parameter("safety_filter", True, "Filter every command through the safety filter (uav_agent.safety_filter): "
+              "separation, terrain, obstacles and geofence kept whatever the plan; needs scenario", read_only=True),
+    Parameter("scenario", "", "Scenario YAML: the safety filter's terrain, obstacles, flying range and limits "
+              "(the world's file)", read_only=True),
+    *(WORLD_PARAMETERS[name] for name in VEHICLE_PARAMETERS),  # the vehicle the filter protects: the world's values
+    Parameter("safety_decay_rate", _SAFETY.decay_rate, "Safety filter: how fast the barrier h may fall, 1/s "
+              "(h(x+) >= (1 - rate * period) h(x); >= 0)", minimum=0.0),
+    Parameter("safety_traffic_horizon", _SAFETY.traffic_horizon, "Safety filter: look-ahead against other UAVs and "
+              "moving obstacles, s (> 0)", minimum=0.0, open_minimum=True, maximum=120.0),
+    Parameter("safety_model_margin", _SAFETY.model_margin, "Safety filter: allowance added to every limit for the "
+              "prediction model's error, m (>= 0)", minimum=0.0),
+    Parameter("safety_age_growth", _SAFETY.age_growth, "Safety filter: traffic margin per second of state age and "
+              "look-ahead, m/s (>= 0)", minimum=0.0),
+    Parameter("safety_obstacle_speed_change", _SAFETY.obstacle_speed_change, "Safety filter: assumed bound on a "
+              "moving obstacle's velocity change, m/s (>= 0; the guarantee holds within it)", minimum=0.0),
+    Parameter("safety_traffic_timeout", _SAFETY.traffic_timeout, "Safety filter: a UAV not heard for this long is "
+              "no longer predicted, s (> 0)", minimum=0.0, open_minimum=True),
+    Parameter("safety_tolerance", _SAFETY.tolerance, "Safety filter: how far h may dip below 0 (sampling jitter) "
+              "before a command counts as a fallback, m (>= 0)", minimum=0.0),
 ))
 
 
@@ -85,6 +115,11 @@ def link_values(values: Mapping[str, object], formation_tau: float) -> dict[str,
     if fields["tau"] < 0:
         fields["tau"] = formation_tau
     return fields
+
+
+def safety_values(values: Mapping[str, object]) -> dict[str, float]:
+    """The SafetySettings fields from the ``safety_*`` parameters in ``values``."""
+    return {field: float(values[name]) for name, field in SAFETY_FIELDS.items()}  # type: ignore[arg-type]
 
 
 def parse_group(args: Sequence[str]) -> list[int] | None:

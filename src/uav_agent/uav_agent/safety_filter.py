@@ -83,22 +83,28 @@ class Hazards:
 
     scenario: Scenario
     takeoff_points: NDArray[np.float64]  # (2, 2) the UAV's own start and goal (terrain rule waived near them)
-    slope: float  # upper bound of the terrain's slope |grad z| (sampling allowance)
 
     @classmethod
     def of(cls, scenario: Scenario, uav_id: int) -> Hazards:
         row = scenario.index_of(uav_id)
-        terrain = scenario.terrain
-        peak_slopes = terrain.amplitudes / terrain.sigmas.min(axis=1) * math.exp(-0.5)
-        return cls(scenario, np.stack([scenario.starts[row, :2], scenario.goals[row, :2]]),
-                   float(peak_slopes.sum()))
+        return cls(scenario, np.stack([scenario.starts[row, :2], scenario.goals[row, :2]]))
 
-    def static_margins(self, points: NDArray, spacing: NDArray, model_margin: float) -> NDArray:
+    def slope_within(self, centre: NDArray, reach: float) -> float:
+        """An upper bound of the terrain's slope |∇z| within ``reach`` (horizontal) of ``centre``: per peak
+        A e^(-q/2) √q / σ_min with q ≥ (gap / σ_max)², whose maximum over q is e^(-1/2) at q = 1."""
+        terrain = self.scenario.terrain
+        gaps = np.maximum(np.linalg.norm(terrain.centres - centre[:2], axis=1) - reach, 0.0)
+        gaps = gaps / terrain.sigmas.max(axis=1)
+        shape = np.where(gaps <= 1.0, math.exp(-0.5), gaps * np.exp(-0.5 * gaps**2))
+        return float((terrain.amplitudes / terrain.sigmas.min(axis=1) * shape).sum())
+
+    def static_margins(self, points: NDArray, spacing: NDArray, model_margin: float, slope: float) -> NDArray:
         """(..., 3) terrain, cylinder and geofence margins of points (..., 3); ``spacing`` (...) the
-        distance to the next sample (half of it is allowed for between samples)."""
+        distance to the next sample (half of it is allowed for between samples, with the terrain's
+        ``slope`` bound there)."""
         scenario, limits = self.scenario, self.scenario.safety
         half = 0.5 * spacing
-        terrain = scenario.terrain.clearance(points) - limits.terrain - model_margin - half * (1 + self.slope)
+        terrain = scenario.terrain.clearance(points) - limits.terrain - model_margin - half * (1 + slope)
         near = np.linalg.norm(points[..., None, :2] - self.takeoff_points, axis=-1).min(axis=-1)
         terrain = np.where(near <= limits.takeoff_radius, np.inf, terrain)
         if len(scenario.static_obstacles):
@@ -245,13 +251,7 @@ class SafetyFilter:
         revolution = 2 * np.pi / rate.min()
         steps = np.concatenate([np.full(len(self.traffic_times), s.traffic_step),
                                 np.full(s.samples_per_turn - 1, revolution / (s.samples_per_turn - 1))])
-        reach = float(speed.max()) * (horizon + 2 / rate.min()) + s.model_margin
-        climbing = velocity[:, 2] * params.envelope_time
-        low = float((position[:, 2] + np.minimum(climbing, 0.0)).min())
-        high = float((position[:, 2] + np.maximum(climbing, 0.0)).max())
-        allowance = s.model_margin + float(speed.max() * steps.max()) * (1 + self.hazards.slope)
-        near = self.hazards.within_reach(position.mean(axis=0), reach + float(np.ptp(position[:, :2], axis=0).max()),
-                                         low, high, allowance)
+        near, slope = self._static_near(position, velocity, speed, rate, float(steps.max()))
         result = np.full((len(position), len(self.climb_rates), len(KINDS)), np.inf)
         if not (near.any() or len(traffic.ages) or len(obstacles.ages)):
             return result
@@ -261,7 +261,7 @@ class SafetyFilter:
                                   self.ceiling, params.envelope_time, times)  # (R, B, S, 3)
         if near.any():
             spacing = np.broadcast_to(speed[:, None, None] * steps[None, None, :], points.shape[:-1])
-            static = self.hazards.static_margins(points, spacing, s.model_margin).min(axis=2)
+            static = self.hazards.static_margins(points, spacing, s.model_margin, slope).min(axis=2)
             result[..., :STATIC_KINDS] = np.where(near, static, np.inf)
         ahead = points[:, :, :len(self.traffic_times)]  # (R, B, T, 3)
         look = self.traffic_times
@@ -271,6 +271,30 @@ class SafetyFilter:
         if len(obstacles.ages):
             result[..., 4] = self._moving(ahead, speed, look, obstacles)
         return result
+
+    def _static_near(self, position: NDArray, velocity: NDArray, speed: NDArray, rate: NDArray, spacing: float
+                     ) -> tuple[NDArray[np.bool_], float]:
+        """(3,) whether terrain, cylinders, geofence can bind any backup from the states (R, 3) (exact gate),
+        and the terrain's slope bound within that reach."""
+        s, params = self.settings, self.model.params
+        centre = position.mean(axis=0)
+        reach = float(speed.max()) * (float(self.traffic_times[-1]) + 2 / rate.min()) + s.model_margin \
+            + float(np.ptp(position[:, :2], axis=0).max())
+        climbing = velocity[:, 2] * params.envelope_time
+        low = float((position[:, 2] + np.minimum(climbing, 0.0)).min())
+        high = float((position[:, 2] + np.maximum(climbing, 0.0)).max())
+        slope = self.hazards.slope_within(centre, reach)
+        allowance = s.model_margin + float(speed.max() * spacing) * (1 + slope)
+        return self.hazards.within_reach(centre, reach, low, high, allowance), slope
+
+    def _clear(self, position: NDArray, velocity: NDArray) -> bool:
+        """Whether no static hazard can bind within reach of this state or of any state one period on."""
+        params = self.model.params
+        speed = np.array([params.v_max])
+        rate = params.n_max * G / speed
+        spacing = max(self.settings.traffic_step, 2 * np.pi / rate[0] / (self.settings.samples_per_turn - 1))
+        spread = np.vstack([position - params.v_max * self.period, position + params.v_max * self.period])
+        return not self._static_near(spread, np.vstack([velocity, velocity]), speed, rate, spacing)[0].any()
 
     def _separation(self, ahead: NDArray, speed: NDArray, look: NDArray, traffic: Traffic) -> NDArray:
         s, limits = self.settings, self.hazards.scenario.safety
@@ -340,9 +364,11 @@ class SafetyFilter:
         obstacles = obstacles or MovingObstacles.none()
         self.commands += 1
         position, velocity = np.asarray(position, float), np.asarray(velocity, float)
+        traffic = self._in_reach(position, velocity, traffic)
+        if not (len(traffic.ages) or len(obstacles.ages)) and self._clear(position, velocity):
+            return FilterResult(np.asarray(nominal, float), False, False, 0.0, math.inf, "")  # nothing can bind
         state = self._state(position, velocity)
         u_nom = self.model.saturate_accel(state, np.asarray(nominal, float)[None])
-        traffic = self._in_reach(position, velocity, traffic)
         positions, velocities = self._next(position, velocity, np.vstack([np.zeros((1, 3)), u_nom]), now=True)
         margins = self.margins(positions, velocities, traffic, obstacles)  # (2, B, K)
         per_backup = margins.min(axis=2)

@@ -2,7 +2,7 @@
 
 Pure (no ROS). Every swarm snapshot (the world's /swarm/states of one stamp) passes the same
 per-pair link emulation as the consensus inputs (agent_core.LinkSettings and
-agent_core.message_uniform, vectorized here over the senders: the same hash, so a message the
+link_draws.message_uniform, vectorized over the senders: the same hash, so a message the
 consensus loses is lost here too): a row is lost with ``loss_probability``, else released
 ``extra_delay`` + jitter after its stamp. :meth:`TrafficPicture.known` returns, at the agent's time
 ``now``, each other UAV's newest released state and its age, never the world's undelayed truth.
@@ -13,33 +13,16 @@ velocity and assumes no cooperation.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
-from uav_agent.agent_core import DRAW_JITTER, DRAW_LOSS, LinkSettings
+from uav_agent.link_draws import DRAW_JITTER, DRAW_LOSS, message_uniforms
 from uav_agent.safety_filter import Traffic
 
-_GOLDEN, _MIX1, _MIX2 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
-
-
-def _splitmix64(value: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    value = value + _GOLDEN
-    value = (value ^ (value >> np.uint64(30))) * _MIX1
-    value = (value ^ (value >> np.uint64(27))) * _MIX2
-    return value ^ (value >> np.uint64(31))
-
-
-def message_uniforms(seed: int, receiver: int, senders: NDArray, stamp: float, draw: int) -> NDArray[np.float64]:
-    """agent_core.message_uniform for many senders at once: (K,) uniforms in [0, 1)."""
-    mask = (1 << 64) - 1
-    with np.errstate(over="ignore"):
-        state = _splitmix64(np.full(len(senders), np.uint64(int(seed) & mask)))
-        state = _splitmix64(state ^ np.uint64(int(receiver) & mask))
-        state = _splitmix64(state ^ np.asarray(senders, dtype=np.int64).astype(np.uint64))
-        state = _splitmix64(state ^ np.uint64(round(stamp * 1e9) & mask))
-        state = _splitmix64(state ^ np.uint64(int(draw) & mask))
-    return (state >> np.uint64(11)).astype(np.float64) * 2.0**-53
-
+if TYPE_CHECKING:
+    from uav_agent.agent_core import LinkSettings
 
 class TrafficPicture:
     """The other UAVs' last released states as one agent knows them (module docstring)."""

@@ -6,7 +6,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from numpy.typing import NDArray
 
-from swarm_msgs.msg import CylinderObstacle, DynamicObstacle, ObstacleSet, SwarmEvent
+from swarm_msgs.msg import CylinderObstacle, DynamicObstacle, ObstacleSet, SwarmEvent, SwarmPlan
 from world_sim.obstacles import DynamicObstacles, StaticObstacles
 from world_sim.simulation import KIND_UAV, SafetyEvent, WorldSimulation
 
@@ -71,3 +71,25 @@ def swarm_event(event: SafetyEvent, ids: list[int]) -> SwarmEvent:
     msg.header.frame_id = "world"
     msg.position.x, msg.position.y, msg.position.z = map(float, event.position)
     return msg
+
+
+def plan_events(msg: SwarmPlan, refused: bool) -> list[SwarmEvent]:
+    """The plan's infeasible UAVs as /world/events (each its worst violation, KIND_PLAN_INFEASIBLE), and
+    KIND_PLAN_REFUSED (other_id: the plan id, uav_id: how many are infeasible) when it is refused."""
+    events = []
+    for cost in msg.costs:
+        if cost.feasible:
+            continue
+        event = SwarmEvent(kind=SwarmEvent.KIND_PLAN_INFEASIBLE, uav_id=int(cost.uav_id), other_id=-1, leg=-1,
+                           distance=float("nan"), threshold=float("nan"), constraint="unknown")
+        if len(cost.violation_kinds):
+            event.constraint, event.leg = str(cost.violation_kinds[0]), int(cost.violation_legs[0])
+            event.distance, event.other_id = float(cost.violation_amounts[0]), int(cost.violation_others[0])
+        events.append(event)
+    if refused:
+        events.append(SwarmEvent(kind=SwarmEvent.KIND_PLAN_REFUSED, uav_id=len(events), other_id=int(msg.plan_id),
+                                 leg=-1, distance=float("nan"), threshold=float("nan")))
+    for event in events:
+        event.header.stamp = msg.header.stamp
+        event.header.frame_id = "world"
+    return events

@@ -11,7 +11,11 @@ The clock stays at 0 until
 3. every UAV's agent has commanded (``wait_for_agents``; the lockstep gate's stamps or the free
    mode's commanded UAVs, fed in as one boolean),
 
-or at once when ``wait_for_agents`` is off or the world resumed mid-run (t > 0). Until then the
+or at once when ``wait_for_agents`` is off or the world resumed mid-run (t > 0). A first plan with
+infeasible UAVs (the planner's diagnosis in its PathCosts) is refused unless ``allow_infeasible``:
+the clock never starts (whatever ``wait_for_agents``), and a feasible plan arriving later lifts the
+refusal. Once the clock runs, plans are not judged here (the planner keeps the previous path of a
+UAV whose replan is infeasible). Until then the
 states of t = 0 are republished as a heartbeat every ``heartbeat_period`` wall seconds, every
 ``planning_heartbeat_period`` while no plan is out (nobody commands yet: the CPU goes to the
 planner), and at once when the first plan arrives.
@@ -64,8 +68,10 @@ class StartUp:
     """The start-up state machine of the world (see the module docstring); wall times in seconds."""
 
     def __init__(self, *, wait_for_agents: bool, awaited: Iterable[str], heartbeat_period: float,
-                 planning_heartbeat_period: float) -> None:
+                 planning_heartbeat_period: float, allow_infeasible: bool = False) -> None:
         self.wait_for_agents = wait_for_agents
+        self.allow_infeasible = allow_infeasible
+        self.refused = False  # the plan out is infeasible and not allowed: the clock stays at 0
         self.awaited = {name for name in awaited if name}
         self.heartbeat_period = heartbeat_period
         self.planning_heartbeat_period = planning_heartbeat_period
@@ -73,11 +79,17 @@ class StartUp:
         self.running = False
         self.next_heartbeat = 0.0
 
-    def on_plan(self) -> None:
-        """A plan arrived; the first one makes a heartbeat due at once (the agents can answer now)."""
+    def on_plan(self, feasible: bool = True) -> bool:
+        """A plan arrived (``feasible``: for every UAV); returns whether it is refused. The first accepted
+        one makes a heartbeat due at once (the agents can answer now)."""
+        if not self.running:
+            self.refused = not feasible and not self.allow_infeasible
+            if self.refused:
+                return True
         if not self.plan_out:
             self.next_heartbeat = 0.0
         self.plan_out = True
+        return False
 
     def _holding(self, sim_time: float) -> bool:
         return self.wait_for_agents and sim_time <= 0
@@ -91,7 +103,9 @@ class StartUp:
         answered t = 0; ``reached``, :func:`subscribers_reached` of :meth:`awaited_now` (ignored when
         that is empty)."""
         republish = False
-        if not self._holding(sim_time):
+        if self.refused:
+            started = False
+        elif not self._holding(sim_time):
             started = True
         elif not self.plan_out or (self.awaited and not reached):
             started = False

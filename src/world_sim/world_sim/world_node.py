@@ -41,7 +41,7 @@ from swarm_node.parameters import ParameterError
 from swarm_node.ros_parameters import declare
 from world_sim import markers
 from world_sim.lockstep import PendingPlan
-from world_sim.messages import nanoseconds_of, obstacle_set, swarm_event, time_msg
+from world_sim.messages import nanoseconds_of, obstacle_set, plan_events, swarm_event, time_msg
 from world_sim.scenario import ScenarioError
 from world_sim.start_up import Poll
 from world_sim.state_output import StateOutput
@@ -126,7 +126,14 @@ class WorldNode(Node):
             self._lockstep_step()
 
     def _on_plan(self, msg: SwarmPlan) -> None:
-        self.start_up.on_plan()
+        feasible = all(cost.feasible for cost in msg.costs)
+        refused = self.start_up.on_plan(feasible)
+        for event in plan_events(msg, refused):
+            self.event_pub.publish(event)
+        if refused:
+            self.get_logger().error(f"plan {msg.plan_id} refused: {sum(not c.feasible for c in msg.costs)} infeasible "
+                                    "UAVs (allow_infeasible is false); the clock stays at 0")
+            return
         self.plan = msg
         self.stepping.add_plan(msg.plan_id, nanoseconds_of(msg.header.stamp))
         if self.lockstep:

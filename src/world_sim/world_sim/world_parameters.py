@@ -47,6 +47,8 @@ PARAMETERS = table((
               minimum=0.0, open_minimum=True, read_only=True),
     Parameter("initial_speed", -1.0, "Initial speed along the start-goal direction, m/s; < 0: scenario cruise "
               "speed", read_only=True),
+    Parameter("allow_infeasible", False, "Fly a first plan with infeasible UAVs (the planner's diagnosis); false: "
+              "refuse it, the clock stays at 0 (a /world/events KIND_PLAN_REFUSED)", read_only=True),
     Parameter("wait_for_agents", True, "Hold the clock at 0 until the plan and a command from every UAV arrived"),
     Parameter("command_timeout", 3.0, "Simulated seconds after which a UAV's last command is dropped (> 0)",
               minimum=0.0, open_minimum=True, read_only=True),
