@@ -21,6 +21,7 @@ from uav_agent.traffic import TrafficPicture
 from world_sim import safety
 from world_sim.dynamics import FixedWingModel, FixedWingParams, G
 from world_sim.scenario import parse_scenario
+from world_sim.uav_modes import MODE_FLYING
 
 PERIOD, STEP = 0.1, 0.05
 MODEL = FixedWingModel(FixedWingParams(climb_min=-10.0, climb_max=10.0, cruise_speed=50.0))
@@ -57,9 +58,19 @@ def pursuit(position, velocity, target, speed=50.0, gain=0.5):
     return gain * (speed - np.linalg.norm(velocity)) * along + lateral * side + np.array([0.0, 0.0, -0.5 * velocity[2]])
 
 
-def fly_pair(start, velocities, *, delay=0.0, loss=0.0, seed=0, duration=60.0, scenario=None):
+def initial_barrier(flt, position, velocity, other, other_velocity, cooperating):
+    """h at the start against the other UAV: the filter's barrier of a zero command (inf: out of reach)."""
+    traffic = Traffic(other[None], other_velocity[None], np.zeros(1), (1,), np.array([cooperating]))
+    counts = flt.commands, flt.changes, flt.fallbacks
+    barrier = flt.filter(position, velocity, np.zeros(3), traffic).barrier
+    flt.commands, flt.changes, flt.fallbacks = counts
+    return barrier
+
+
+def fly_pair(start, velocities, *, delay=0.0, loss=0.0, seed=0, duration=60.0, scenario=None, intruder=False):
     """Two UAVs pursuing each other through the filter; the other's state arrives ``delay`` s late and is
-    lost with probability ``loss``. Returns (min distance, filters, barrier at t = 0 per UAV)."""
+    lost with probability ``loss``. ``intruder``: UAV 1 flies straight on without a filter (UAV 0 knows it
+    as non-cooperating). Returns (min distance, filters, barrier at t = 0 per UAV)."""
     scenario = scenario or world()
     state = MODEL.initial_state(np.asarray(start, float), np.asarray(velocities, float))
     filters = [SafetyFilter(Hazards.of(scenario, i), MODEL, SafetySettings(), PERIOD, i) for i in (0, 1)]
@@ -79,12 +90,15 @@ def fly_pair(start, velocities, *, delay=0.0, loss=0.0, seed=0, duration=60.0, s
                 t_sent, ps, vs = arrived[-1]
                 received[i] = (t_sent, ps[j], vs[j])
             traffic = Traffic.none() if received[i] is None else Traffic(
-                received[i][1][None], received[i][2][None], np.array([now - received[i][0]]))
+                received[i][1][None], received[i][2][None], np.array([now - received[i][0]]), (j,),
+                np.array([not intruder]))
+            if intruder and i == 1:
+                continue  # straight on, deaf to the filter
             result = filters[i].filter(p[i], v[i], pursuit(p[i], v[i], p[j]), traffic)
             commands[i] = result.acceleration
         if initial is None:
-            initial = [f.margins(p[i:i + 1], v[i:i + 1], Traffic(p[1 - i][None], v[1 - i][None], np.zeros(1)),
-                                 MovingObstacles.none()).min(axis=2).max() for i, f in enumerate(filters)]
+            initial = [initial_barrier(f, p[i], v[i], p[1 - i], v[1 - i], not intruder) for i, f in enumerate(filters)]
+            initial = initial[:1] if intruder else initial
         for _ in range(round(PERIOD / STEP)):
             state = MODEL.step(state, commands, STEP)
             closest = min(closest, float(np.linalg.norm(state[0, :3] - state[1, :3])))
@@ -112,10 +126,21 @@ def test_backup_positions_are_the_closed_form_turn():
     ("crossing", [[10000, 20000, 1000], [11200, 18800, 1000]], [[50, 0, 0], [0, 50, 0]]),
     ("overtaking", [[10000, 20000, 1000], [11500, 20000, 1000]], [[60, 0, 0], [25, 0, 0]]),
 ])
-@pytest.mark.parametrize("delay, loss", [(0.0, 0.0), (0.5, 0.2)])
+@pytest.mark.parametrize("delay, loss", [(0.0, 0.0), pytest.param(0.5, 0.2, marks=pytest.mark.slow)])
 def test_pairs_keep_the_separation(name, start, velocities, delay, loss):
     closest, _filters, initial = fly_pair(start, velocities, delay=delay, loss=loss)
     assert min(initial) >= 0, f"{name}: the encounter must start inside the safe set"
+    assert closest >= 500.0, f"{name}: closest approach {closest:.0f} m"
+
+
+@pytest.mark.parametrize("name, start, velocities", [
+    ("head-on", [[10000, 20000, 1000], [12000, 20000, 1000]], [[50, 0, 0], [-50, 0, 0]]),
+    ("crossing", [[10000, 20000, 1000], [11500, 18500, 1000]], [[50, 0, 0], [0, 50, 0]]),
+])
+def test_a_non_cooperating_intruder_is_avoided_alone(name, start, velocities):
+    """UAV 1 holds its course deaf to everything (holding, or its agent gone): UAV 0's filter alone keeps apart."""
+    closest, _, initial = fly_pair(start, velocities, intruder=True)
+    assert initial[0] >= 0, f"{name}: the encounter must start inside the safe set"
     assert closest >= 500.0, f"{name}: closest approach {closest:.0f} m"
 
 
@@ -210,11 +235,12 @@ def test_traffic_picture_delays_drops_and_ages_states():
     ids = np.arange(6)
     for k in range(11):
         stamp = 0.1 * k
-        picture.receive(stamp, ids, np.full((6, 3), stamp), np.ones((6, 3)))
+        picture.receive(stamp, ids, np.full((6, 3), stamp), np.ones((6, 3)), np.where(ids == 5, 2, MODE_FLYING))
     known = picture.known(1.0)
     assert 1 not in known.ids and set(known.ids) <= {0, 2, 3, 4, 5}
     for uav, age, position in zip(known.ids, known.ages, known.positions, strict=True):
         stamps = [0.1 * k for k in range(11) if 0.1 * k <= 0.5 + 1e-9
                   and message_uniform(4, 1, uav, 0.1 * k, DRAW_LOSS) >= 0.3]
         assert age == pytest.approx(1.0 - stamps[-1]) and position[0] == pytest.approx(stamps[-1])
+    assert list(known.cooperating) == [uav != 5 for uav in known.ids]  # UAV 5 is not flying: non-cooperating
     assert len(picture.known(20.0).ids) == 0  # nobody heard for longer than the timeout

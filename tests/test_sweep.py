@@ -37,8 +37,10 @@ def test_statistics_and_rank_sum_against_fovppso():
     records += [{"algorithm": "pso", "seed": s, "success": s % 2 == 0, "min_uav_separation_m": 100.0 + s,
                  "collisions": s % 2} for s in range(10)]
     records.append({"algorithm": "pso", "seed": 10, "failed": "launcher exit -9"})
+    records.append({"algorithm": "pso", "seed": 11, "refused": True})  # the world refused its plan: no flight
     stats = summarise(records, ["pso", "fovppso"])
-    assert stats["pso"]["runs"] == 10 and stats["pso"]["failed"] == 1
+    assert stats["pso"]["runs"] == 10 and stats["pso"]["failed"] == 1 and stats["pso"]["refused"] == 1
+    assert stats["fovppso"]["refused"] == 0
     assert stats["pso"]["success_rate"] == 0.5 and stats["fovppso"]["success_rate"] == 1.0
     assert stats["fovppso"]["metrics"]["min_uav_separation_m"]["median"] == pytest.approx(1004.5)
     p = stats["pso"]["ranksum_p_vs_fovppso"]

@@ -2,7 +2,8 @@
 
     ./scripts/swarm sweep --scenario config/scenario2.yaml --algorithms pso,vppso,fovppso --seeds 30 \\
         [--jobs 2] [--first-seed 0] [--timeout SIM_S] [--rtf max|N] [--control-period S] \\
-        [--agents-per-process K] [--set NODE:NAME:=VALUE ...] [--resume] --out DIR
+        [--agents-per-process K] [--safety-filter on|off] [--allow-infeasible] [--set NODE:NAME:=VALUE ...] \
+        [--resume] --out DIR
 
 Every (algorithm, seed) is one lockstep ``swarm_bringup.launcher run`` (planner, agents, world,
 replanning; the planner seed is the run's seed), ``--jobs`` at a time, each on its own
@@ -15,7 +16,11 @@ separation and clearances, formation RMS error, flown length, replans and planni
 (from the planner's log), with the two-sided Wilcoxon rank-sum p of FO-VPPSO against every other
 algorithm per metric; writes ``sweep.json``, ``sweep.md`` and one box plot per metric. A run that
 did not produce a summary (crash, start-up failure, interrupt) is listed with its reason and left
-out of the statistics, never dropped silently. Ctrl-C stops the runs in flight (they are listed
+out of the statistics, never dropped silently. A run whose plan the world refused (infeasible
+UAVs without ``--allow-infeasible``: launcher exit 3, nothing flew) is its own outcome: counted per
+algorithm as refused, out of the flight statistics. Per run the safety block of summary.json
+gives the breaches of every limit and the safety filter's fallbacks (``--safety-filter off``: the
+ablation). Ctrl-C stops the runs in flight (they are listed
 as interrupted) and writes the reports of the finished ones; exit 130. Bad arguments: exit 2.
 A finished run also writes ``run.json`` (its launcher settings, domain id, exit code, git state);
 ``--resume`` reads such runs back instead of running them again when their settings are the
@@ -61,7 +66,10 @@ METRICS = {
     "replans": ("replans", ""),
     "collisions": ("collided UAVs", ""),
     "planning_wall_s": ("planning wall time", "s"),
+    "limit_breaches": ("breaches of a safety limit", ""),
+    "filter_fallbacks": ("safety filter fallbacks", ""),
 }
+EXIT_REFUSED = 3  # swarm_bringup.launcher: the world refused the plan
 PLAN_LINE = re.compile(r"\]: plan \d+ \(.*?\): .*?, ([0-9.]+) s wall")
 
 
@@ -98,6 +106,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--control-period", type=positive_float, default=None, help="lockstep control period, s")
     parser.add_argument("--agents-per-process", type=positive_int, default=AGENTS_PER_PROCESS, metavar="K",
                         help=f"agent nodes per process (default {AGENTS_PER_PROCESS})")
+    parser.add_argument("--safety-filter", choices=("on", "off"), default=None,
+                        help="the agents' safety filter (as for run; default: run's, on)")
+    parser.add_argument("--allow-infeasible", action="store_true",
+                        help="fly plans with infeasible UAVs (as for run); default: such a run is refused")
     parser.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="extra ROS parameter for every run (as for run)")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
@@ -123,6 +135,10 @@ def launcher_command(job: RunJob, args: argparse.Namespace, out: Path) -> list[s
             command += [flag, f"{value:g}"]
     if args.rtf is not None:
         command += ["--rtf", "max" if args.rtf == 0 else f"{args.rtf:g}"]
+    if args.safety_filter is not None:
+        command += ["--safety-filter", args.safety_filter]
+    if args.allow_infeasible:
+        command.append("--allow-infeasible")
     for setting in args.set:
         command += ["--set", setting]
     return command
@@ -173,6 +189,8 @@ def run_one(job: RunJob, args: argparse.Namespace, domains: Queue, stop: threadi
         domains.put(domain)
     if stop.is_set() or process.returncode == 130:
         return record | {"failed": "interrupted"}
+    if process.returncode == EXIT_REFUSED:
+        return record | {"refused": True}
     if process.returncode not in (0, 1) or not (out / "summary.json").exists():
         tail = (out / "launcher.log").read_text(errors="replace").splitlines()[-5:]
         return record | {"failed": f"launcher exit {process.returncode}: " + " | ".join(tail)}
@@ -185,7 +203,11 @@ def _with_metrics(record: dict[str, Any], out: Path) -> dict[str, Any]:
     """The record with the finished run's metrics (its summary.json and planner log)."""
     summary = json.loads((out / "summary.json").read_text())
     collisions = sum(bool(c) for c in summary.get("collided", {}).values())
+    safety = summary.get("safety", {})
+    breaches = sum(limit.get("breaches", 0) for name, limit in safety.items() if name != "filter")
     return record | {
+        "limit_breaches": breaches if safety else None,
+        "filter_fallbacks": safety.get("filter", {}).get("fallbacks") if safety else None,
         "success": bool(summary.get("all_goals_reached")) and collisions == 0,
         "collisions": collisions, "stop_reason": summary.get("stop_reason"),
         "planning_wall_s": planning_wall_time(out / "logs" / "planner.log"),
@@ -196,11 +218,13 @@ def _with_metrics(record: dict[str, Any], out: Path) -> dict[str, Any]:
 
 def summarise(records: list[dict[str, Any]], algorithms: list[str]) -> dict[str, Any]:
     """Per algorithm: success rate and metric distributions; rank-sum p of FO-VPPSO vs the others."""
-    done = {a: [r for r in records if r["algorithm"] == a and "failed" not in r] for a in algorithms}
+    done = {a: [r for r in records if r["algorithm"] == a and "failed" not in r and not r.get("refused")]
+            for a in algorithms}
     result: dict[str, Any] = {}
     for algorithm, runs in done.items():
         entry: dict[str, Any] = {"runs": len(runs), "failed": sum(1 for r in records if r["algorithm"] == algorithm
                                                                   and "failed" in r),
+                                 "refused": sum(1 for r in records if r["algorithm"] == algorithm and r.get("refused")),
                                  "success_rate": float(np.mean([r["success"] for r in runs])) if runs else None,
                                  "metrics": {}}
         for metric in METRICS:
@@ -230,8 +254,9 @@ def sweep_markdown(stats: dict[str, Any], records: list[dict[str, Any]], args: a
              "Median [min, max] over the finished runs; p = two-sided Wilcoxon rank-sum of FO-VPPSO vs the "
              "algorithm.", "", "| metric | " + " | ".join(algorithms) + " |",
              "|---|" + "---|" * len(algorithms)]
-    lines.append("| runs finished (failed) | " + " | ".join(
+    lines.append("| runs flown (failed) | " + " | ".join(
         f"{stats[a]['runs']} ({stats[a]['failed']})" for a in algorithms) + " |")
+    lines.append("| plans refused (infeasible) | " + " | ".join(str(stats[a]["refused"]) for a in algorithms) + " |")
     lines.append("| success rate | " + " | ".join(
         "n/a" if stats[a]["success_rate"] is None else f"{stats[a]['success_rate']:.0%}" for a in algorithms) + " |")
     for metric, (label, unit) in METRICS.items():

@@ -156,11 +156,12 @@ class FormationAgent:
         else:
             self.traffic.timeout = float(traffic_timeout)
 
-    def on_swarm_states(self, stamp: float, ids: NDArray, positions: NDArray, velocities: NDArray) -> None:
+    def on_swarm_states(self, stamp: float, ids: NDArray, positions: NDArray, velocities: NDArray,
+                        modes: NDArray) -> None:
         """Every UAV's state of ``stamp`` (/swarm/states), for the safety filter's traffic picture."""
         if self.traffic is not None:
             self.traffic.link = self.link
-            self.traffic.receive(stamp, ids, positions, velocities)
+            self.traffic.receive(stamp, ids, positions, velocities, modes)
 
     def on_obstacles(self, stamp: float, centres: NDArray, velocities: NDArray, radii: NDArray) -> None:
         """The moving obstacles as observed at ``stamp`` (/world/obstacles): axes (M, 2), velocities (M, 2)."""

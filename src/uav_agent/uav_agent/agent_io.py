@@ -39,7 +39,7 @@ from uav_agent.frames import body_to_world
 from world_sim.messages import nanoseconds_of, seconds_of
 from world_sim.timed_path import TimedPath
 
-SwarmHandler = Callable[[Time, np.ndarray, np.ndarray, np.ndarray], None]  # stamp, ids, positions, velocities
+SwarmHandler = Callable[[Time, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]  # stamp, ids, x, v, modes
 ObstacleHandler = Callable[[Time, np.ndarray, np.ndarray, np.ndarray], None]  # stamp, centres, velocities, radii
 PLANS_KEPT = 4  # swarm plans kept by id (the one in force and the ones announced after it)
 
@@ -111,7 +111,7 @@ class StateRouter:
         self.handlers[uav_id].append(handler)
 
     def listen_swarm(self, node: Node, on_states: SwarmHandler, on_obstacles: ObstacleHandler) -> None:
-        """The safety filter's inputs: ``on_states(stamp, ids, positions, velocities)`` with every
+        """The safety filter's inputs: ``on_states(stamp, ids, positions, velocities, modes)`` with every
         /swarm/states message (before its rows go to the per-UAV handlers), ``on_obstacles(stamp,
         centres, velocities, radii)`` with the moving obstacles of every /world/obstacles message."""
         self._subscribe_swarm(node)
@@ -149,7 +149,7 @@ class StateRouter:
                                                     throttle_duration_sec=5.0)
             return
         for on_states in self.swarm_handlers:
-            on_states(msg.header.stamp, states.uav_ids, states.positions, states.velocities)
+            on_states(msg.header.stamp, states.uav_ids, states.positions, states.velocities, states.modes)
         for row, uav_id in enumerate(states.uav_ids.tolist()):
             handlers = self.handlers.get(uav_id)
             if handlers:

@@ -132,9 +132,10 @@ class AgentNode(Node):
                 safety.fallbacks = self.agent.safety.fallbacks
         self.agent.enable_safety(safety, float(values["safety_traffic_timeout"]))
 
-    def _on_swarm_states(self, stamp: Time, ids: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> None:
+    def _on_swarm_states(self, stamp: Time, ids: np.ndarray, positions: np.ndarray, velocities: np.ndarray,
+                         modes: np.ndarray) -> None:
         """Every UAV's state of one stamp: the safety filter's traffic (before any own state of it is answered)."""
-        self.agent.on_swarm_states(seconds_of(stamp), ids, positions, velocities)
+        self.agent.on_swarm_states(seconds_of(stamp), ids, positions, velocities, modes)
         self.sync.neighbour_state(TRAFFIC_INPUT, nanoseconds_of(stamp))
         self._try_command(_wall())
 

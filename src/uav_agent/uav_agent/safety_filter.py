@@ -5,34 +5,43 @@ manoeuvres, look-ahead samples, other UAVs and obstacles. docs/safety-filter.md 
 
 Backup set. The vehicle (world_sim.dynamics.FixedWingModel, the world's own parameters) cannot stop,
 so "safe" is not a distance but the existence of a manoeuvre that stays clear: B backups, each a
-coordinated turn at a fraction f of the lateral limit (|χ̇| = f n_max g / V, left or right) holding
-the speed, level or climbing at λ_max to the ceiling (vertical rate first-order with the envelope
-time τ_e). Their trajectories are closed form (:func:`backup_positions`). A circle is periodic and
-a climbing circle only rises, so one revolution clear of the terrain (clearance), the cylinders
-(obstacle distance) and the geofence (flying range walls, the ceiling max_altitude) is clear
-forever: that is the invariance argument for the static hazards. Other UAVs and moving obstacles
-are checked over the finite ``traffic_horizon`` against their constant-velocity prediction from
-their last (link-emulated, delayed) state, with a margin that grows with the state's age and the
-look-ahead.
+full-rate coordinated turn (|χ̇| = n_max g / V, right or left) for 45°, 90° or a whole circle, then
+straight, ending in a circle after the look-ahead; the speed held, level or climbing at λ_max to the
+ceiling (closed form: :func:`backup_positions`). A circle is periodic and a climbing circle only
+rises, so one revolution clear of the terrain, the cylinders and the geofence is clear for ever:
+the invariance argument for the static hazards. Non-cooperating UAVs (holding, arrived, collided,
+or not flying under this filter) and moving obstacles are checked over ``traffic_horizon`` against
+their constant-velocity prediction from their last (link-emulated, delayed) state, with a margin
+that grows with the state's age and the look-ahead.
 
 Barrier. h_b(x) = the smallest margin of backup b from state x over its samples (metres, each
-margin = clearance − limit − model and sampling allowances), h(x) = max_b h_b(x): h(x) ≥ 0 means
-some backup is clear. Filter (discrete-time CBF on the backup barrier, Gurriet et al. 2018 /
-Wabersich & Zeilinger's predictive safety filter in a sampled form): among the candidate commands
-u — the nominal, each backup's own command and blends u_nom + λ(u_b − u_nom) — the world's model
-predicts the next state x⁺ one control period ahead and u is admissible when
-h(x⁺) ≥ (1 − α) h(x), α = ``decay_rate`` × period. The admissible u closest to the nominal wins
-(ties: the earlier candidate; right turns come first — the rule of the air that keeps two UAVs from
-mirroring each other). The pure backup is always admissible for the static hazards (its next state
-lies on its own circle), which is the recursive feasibility. When no candidate is admissible the
-fallback is flown and counted: the candidate with the best static margin first (terrain, cylinders,
-geofence before separation), then the best overall margin; the UAV with the larger id prefers the
-climbing backups (the MRS rule: the lower priority climbs).
+margin = clearance − limit − model and sampling allowances), h(x) = max_b h_b(x) ≥ 0: some backup
+is clear. Discrete-time CBF on it (Gurriet et al. 2018; a sampled predictive safety filter): among
+the candidate commands u — the nominal, each backup's first command and blends u_nom + λ(u_b − u_nom)
+— the model predicts x⁺ one control period ahead; u is admissible when h(x⁺) ≥ (1 − α) h(x),
+α = ``decay_rate`` × period.
+
+Cooperating UAVs (FLYING under their agents, hence under this filter): the pair barrier
+P_ij = max(C_ij, S_ij). C_ij is the turning-circle barrier: c = p + r (sin χ, −cos χ), r = V²/(n_max g),
+the centre of the UAV's full-rate right turn, C_ij = |c_i − c_j| − r_i − r_j − uav_distance −
+model_margin − 2 |v_j| age_j: if both circle right their centres stay put and they never come
+closer than |c_i − c_j| − r_i − r_j, so C_ij ≥ 0 is kept by the pair when each UAV keeps its own half
+of the decay, e_ij · Δc_i − Δr_i ≥ −(α/2) C_ij (responsibility split as in Wang, Ames & Egerstedt
+2017; the full right turn keeps its centre fixed, so it is always admissible: the recursive
+feasibility, for every pair at once). S_ij is the best backup's constant-velocity margin against j
+(a relaxation for geometry that does not converge: parallel flight closer than the circles allow).
+A pair is kept when C_ij's half-condition or S_ij's condition holds.
+
+The admissible u closest to the nominal flies; else, the one that keeps every margin within
+``tolerance`` or does not let it fall (not a fallback); else the fallback, counted: the candidate
+with the best static margin first (terrain, cylinders, geofence before separation), then the best
+overall margin. Right turns come first in every tie.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,10 +153,19 @@ class Traffic:
     velocities: NDArray[np.float64]  # (K, 3)
     ages: NDArray[np.float64]  # (K,) s, now − stamp
     ids: tuple[int, ...] = ()
+    cooperating: NDArray[np.bool_] | None = None  # (K,) flies under this same filter (None: nobody does)
 
     @classmethod
     def none(cls) -> Traffic:
         return cls(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+
+    @property
+    def cooperates(self) -> NDArray[np.bool_]:
+        return np.zeros(len(self.ages), bool) if self.cooperating is None else np.asarray(self.cooperating, bool)
+
+    def subset(self, keep: NDArray[np.bool_]) -> Traffic:
+        ids = tuple(i for i, k in zip(self.ids, keep, strict=False) if k)
+        return Traffic(self.positions[keep], self.velocities[keep], self.ages[keep], ids, self.cooperates[keep])
 
 
 @dataclass(frozen=True)
@@ -212,6 +230,41 @@ def backup_positions(position: NDArray, velocity: NDArray, turn_rate: NDArray, t
     return np.stack([x, y, h], axis=-1)
 
 
+def right_circles(positions: NDArray, velocities: NDArray, n_max: float) -> tuple[NDArray, NDArray]:
+    """Centres (R, 2) and radii (R,) of the full-rate right turns from states (R, 3): radius V_h² / (n_max g),
+    centre p + radius (sin χ, −cos χ) — a UAV circling there keeps its centre fixed."""
+    horizontal = velocities[:, :2]
+    speed = np.maximum(np.linalg.norm(horizontal, axis=1), 1e-6)
+    radii = speed**2 / (n_max * G)
+    normal = np.stack([horizontal[:, 1], -horizontal[:, 0]], axis=1) / speed[:, None]
+    return positions[:, :2] + radii[:, None] * normal, radii
+
+
+@dataclass(frozen=True)
+class PairCircles:
+    """The cooperative pair barrier against the UAVs that fly this same filter (module docstring):
+    h_ij = |c_i − c_j| − r_i − r_j − uav_distance − model_margin − 2 |v_j| age_j."""
+
+    centre: NDArray[np.float64]  # (2,) this UAV's right-turn centre
+    radius: float
+    directions: NDArray[np.float64]  # (K, 2) unit vectors from each other centre to this one
+    barrier: NDArray[np.float64]  # (K,) h_ij now
+
+    @classmethod
+    def of(cls, position: NDArray, velocity: NDArray, pairs: Traffic, limit: float, n_max: float) -> PairCircles:
+        (centre,), (radius,) = right_circles(position[None], velocity[None], n_max)
+        others, radii = right_circles(pairs.positions, pairs.velocities, n_max)
+        gaps = centre - others
+        distances = np.maximum(np.linalg.norm(gaps, axis=1), 1e-6)
+        age_margin = 2 * np.linalg.norm(pairs.velocities[:, :2], axis=1) * pairs.ages
+        return cls(centre, float(radius), gaps / distances[:, None], distances - radius - radii - limit - age_margin)
+
+    def own_change(self, positions: NDArray, velocities: NDArray, n_max: float) -> NDArray:
+        """(C, K) this UAV's half of the change of each h_ij for next states (C, 3): e_ij · Δc_i − Δr_i."""
+        centres, radii = right_circles(positions, velocities, n_max)
+        return (centres - self.centre) @ self.directions.T - (radii - self.radius)[:, None]
+
+
 class SafetyFilter:
     """One UAV's filter (module docstring): ``filter(position, velocity, nominal, traffic, obstacles)``."""
 
@@ -241,7 +294,15 @@ class SafetyFilter:
     # ---- the barrier
     def margins(self, position: NDArray, velocity: NDArray, traffic: Traffic, obstacles: MovingObstacles
                 ) -> NDArray:
-        """(R, B, kinds) smallest margin per backup and kind from R states (position, velocity (R, 3))."""
+        """(R, B, kinds) smallest margin per backup and kind from R states (position, velocity (R, 3));
+        every UAV of ``traffic`` predicted at constant velocity."""
+        return self._evaluate(position, velocity, traffic, obstacles, Traffic.none(), np.zeros(len(position)))[0]
+
+    def _evaluate(self, position: NDArray, velocity: NDArray, traffic: Traffic, obstacles: MovingObstacles,
+                  pairs: Traffic, offsets: NDArray) -> tuple[NDArray, NDArray]:
+        """:meth:`margins` against ``traffic`` and, (R, K), the best backup's constant-velocity separation
+        margin against each UAV of ``pairs`` (the cooperating ones; their circle barrier is separate); the
+        states are ``offsets`` (R,) s after now (the others' predictions start from their stamps)."""
         s, params = self.settings, self.model.params
         speed = np.maximum(np.linalg.norm(velocity, axis=1), 1e-6)
         rate = params.n_max * G / speed  # (R,)
@@ -253,8 +314,9 @@ class SafetyFilter:
                                 np.full(s.samples_per_turn - 1, revolution / (s.samples_per_turn - 1))])
         near, slope = self._static_near(position, velocity, speed, rate, float(steps.max()))
         result = np.full((len(position), len(self.climb_rates), len(KINDS)), np.inf)
-        if not (near.any() or len(traffic.ages) or len(obstacles.ages)):
-            return result
+        pair_margins = np.full((len(position), len(pairs.ages)), np.inf)
+        if not (near.any() or len(traffic.ages) or len(obstacles.ages) or len(pairs.ages)):
+            return result, pair_margins
         circle = np.linspace(0.0, revolution, s.samples_per_turn)[1:]
         times = np.concatenate([self.traffic_times, horizon + circle])
         points = backup_positions(position, velocity, turn_rate, turn_time, self.climb_rates, horizon,
@@ -264,13 +326,15 @@ class SafetyFilter:
             static = self.hazards.static_margins(points, spacing, s.model_margin, slope).min(axis=2)
             result[..., :STATIC_KINDS] = np.where(near, static, np.inf)
         ahead = points[:, :, :len(self.traffic_times)]  # (R, B, T, 3)
-        look = self.traffic_times
+        look = offsets[:, None] + self.traffic_times[None, :]  # (R, T) s from now
         speed = speed[:, None, None]
         if len(traffic.ages):
             result[..., 3] = self._separation(ahead, speed, look, traffic)
         if len(obstacles.ages):
             result[..., 4] = self._moving(ahead, speed, look, obstacles)
-        return result
+        if len(pairs.ages):
+            pair_margins = self._separations(ahead, speed, look, pairs).max(axis=1)
+        return result, pair_margins
 
     def _static_near(self, position: NDArray, velocity: NDArray, speed: NDArray, rate: NDArray, spacing: float
                      ) -> tuple[NDArray[np.bool_], float]:
@@ -297,23 +361,30 @@ class SafetyFilter:
         return not self._static_near(spread, np.vstack([velocity, velocity]), speed, rate, spacing)[0].any()
 
     def _separation(self, ahead: NDArray, speed: NDArray, look: NDArray, traffic: Traffic) -> NDArray:
+        """(R, B) the smallest constant-velocity separation margin of each backup over the UAVs of ``traffic``."""
+        return self._separations(ahead, speed, look, traffic).min(axis=2)
+
+    def _separations(self, ahead: NDArray, speed: NDArray, look: NDArray, traffic: Traffic) -> NDArray:
+        """(R, B, K) each backup's smallest margin against each UAV predicted at constant velocity from its
+        stamp; ``look`` (R, T) the sample times from now."""
         s, limits = self.settings, self.hazards.scenario.safety
-        ages = traffic.ages[:, None]  # (K, 1)
-        predicted = traffic.positions[:, None, :] + traffic.velocities[:, None, :] * (ages + look)[..., None]
-        gaps = np.linalg.norm(ahead[:, :, None] - predicted[None, None], axis=-1)  # (R, B, K, T)
+        since = traffic.ages[None, :, None] + look[:, None, :]  # (R, K, T) s since each state's stamp
+        predicted = traffic.positions[None, :, None] + traffic.velocities[None, :, None] * since[..., None]
+        gaps = np.linalg.norm(ahead[:, :, None] - predicted[:, None], axis=-1)  # (R, B, K, T)
         closing = speed[..., None] + np.linalg.norm(traffic.velocities, axis=1)[None, None, :, None]
-        allowance = limits.uav + s.model_margin + s.age_growth * (ages + look)[None, None] \
-            + 0.5 * self.model.params.n_max * G * ages[None, None] ** 2 + 0.5 * closing * s.traffic_step
-        return (gaps - allowance).min(axis=(2, 3))
+        aged = (traffic.ages[None, :] + look[:, :1])[:, None, :, None]  # (R, 1, K, 1) age at the state
+        allowance = limits.uav + s.model_margin + s.age_growth * since[:, None] \
+            + 0.5 * self.model.params.n_max * G * aged**2 + 0.5 * closing * s.traffic_step
+        return (gaps - allowance).min(axis=3)
 
     def _moving(self, ahead: NDArray, speed: NDArray, look: NDArray, obstacles: MovingObstacles) -> NDArray:
         s, limits = self.settings, self.hazards.scenario.safety
-        ages = obstacles.ages[:, None]  # (M, 1)
-        predicted = obstacles.centres[:, None, :] + obstacles.velocities[:, None, :] * (ages + look)[..., None]
-        gaps = np.linalg.norm(ahead[:, :, None, :, :2] - predicted[None, None], axis=-1)  # (R, B, M, T)
+        since = obstacles.ages[None, :, None] + look[:, None, :]  # (R, M, T)
+        predicted = obstacles.centres[None, :, None] + obstacles.velocities[None, :, None] * since[..., None]
+        gaps = np.linalg.norm(ahead[:, :, None, :, :2] - predicted[:, None], axis=-1)  # (R, B, M, T)
         closing = speed[..., None] + np.linalg.norm(obstacles.velocities, axis=1)[None, None, :, None]
         allowance = obstacles.radii[None, None, :, None] + limits.obstacle + s.model_margin \
-            + s.obstacle_speed_change * (ages + look)[None, None] + 0.5 * closing * s.traffic_step
+            + s.obstacle_speed_change * since[:, None] + 0.5 * closing * s.traffic_step
         return (gaps - allowance).min(axis=(2, 3))
 
     # ---- the filter
@@ -339,10 +410,7 @@ class SafetyFilter:
             + self.hazards.scenario.safety.uav + s.model_margin + s.age_growth * span \
             + 0.5 * self.model.params.n_max * G * traffic.ages**2 + 2 * self.model.params.v_max * s.traffic_step
         keep = np.linalg.norm(traffic.positions - position, axis=1) <= reach
-        if keep.all():
-            return traffic
-        ids = tuple(i for i, k in zip(traffic.ids, keep, strict=False) if k)
-        return Traffic(traffic.positions[keep], traffic.velocities[keep], traffic.ages[keep], ids)
+        return traffic if keep.all() else traffic.subset(keep)
 
     def backup_commands(self, state: NDArray) -> NDArray:
         """(C, 3) the backups' distinct first commands at ``state`` (1, 6): a full-rate turn or none,
@@ -360,41 +428,75 @@ class SafetyFilter:
     def filter(self, position: NDArray, velocity: NDArray, nominal: NDArray, traffic: Traffic | None = None,
                obstacles: MovingObstacles | None = None) -> FilterResult:
         """The admissible command closest to ``nominal`` (module docstring)."""
-        traffic = traffic or Traffic.none()
         obstacles = obstacles or MovingObstacles.none()
         self.commands += 1
         position, velocity = np.asarray(position, float), np.asarray(velocity, float)
-        traffic = self._in_reach(position, velocity, traffic)
+        traffic = self._in_reach(position, velocity, traffic or Traffic.none())
         if not (len(traffic.ages) or len(obstacles.ages)) and self._clear(position, velocity):
             return FilterResult(np.asarray(nominal, float), False, False, 0.0, math.inf, "")  # nothing can bind
+        cooperating = traffic.cooperates
+        pairs, others = traffic.subset(cooperating), traffic.subset(~cooperating)
+        n_max, tolerance = self.model.params.n_max, self.settings.tolerance
+        circles = PairCircles.of(position, velocity, pairs, self.hazards.scenario.safety.uav
+                                 + self.settings.model_margin, n_max)
         state = self._state(position, velocity)
         u_nom = self.model.saturate_accel(state, np.asarray(nominal, float)[None])
         positions, velocities = self._next(position, velocity, np.vstack([np.zeros((1, 3)), u_nom]), now=True)
-        margins = self.margins(positions, velocities, traffic, obstacles)  # (2, B, K)
+        margins, pair_cv = self._evaluate(positions, velocities, others, obstacles, pairs,
+                                          np.array([0.0, self.period]))  # (2, B, kinds), (2, K)
         per_backup = margins.min(axis=2)
         h_now, h_nominal = per_backup.max(axis=1)
+        pair_now = np.maximum(circles.barrier, pair_cv[0])  # (K,) either barrier keeps the pair
+        barrier = float(min(h_now, pair_now.min(initial=math.inf)))
         threshold = (1 - self.alpha) * h_now
-        if h_nominal >= threshold:
-            return FilterResult(u_nom[0], False, False, 0.0, float(h_now), "")
-        best = int(per_backup[1].argmax())
-        binding = KINDS[int(margins[1, best].argmin())]
+
+        def pairs_kept(cv_next: NDArray, change: NDArray, strict: bool) -> NDArray:
+            """(C,) whether every pair's condition holds: its own half of the circle barrier's decay, or
+            the constant-velocity barrier's; ``strict`` False: not getting worse (within the tolerance)."""
+            circle_next = circles.barrier + change
+            if strict:
+                kept = (circle_next >= (1 - 0.5 * self.alpha) * pair_now) | (cv_next >= (1 - self.alpha) * pair_now)
+            else:
+                kept = np.maximum(circle_next, cv_next) >= np.minimum(pair_now, -tolerance)
+            return kept.all(axis=1)
+
+        nominal_change = circles.own_change(positions[1:], velocities[1:], n_max)
+        backup_kept = h_nominal >= threshold
+        if backup_kept and pairs_kept(pair_cv[1:], nominal_change, True)[0]:
+            return FilterResult(u_nom[0], False, False, 0.0, barrier, "")
+        binding = KINDS[int(margins[1, int(per_backup[1].argmax())].argmin())] if not backup_kept else "separation"
+        self.changes += 1
+        candidates, choice, fallback = self._correct(position, velocity, state, u_nom, float(h_now), circles, pair_now,
+                                                     (others, obstacles, pairs), pairs_kept)
+        deviation = float(np.linalg.norm(candidates[choice] - u_nom[0]))
+        return FilterResult(candidates[choice], True, fallback, deviation, barrier, binding)
+
+    def _correct(self, position: NDArray, velocity: NDArray, state: NDArray, u_nom: NDArray, h_now: float,
+                 circles: PairCircles, pair_now: NDArray, world: tuple[Traffic, MovingObstacles, Traffic],
+                 pairs_kept: Callable[[NDArray, NDArray, bool], NDArray]) -> tuple[NDArray, int, bool]:
+        """The nominal is not admissible: the candidates (C, 3), the one flown and whether it is the fallback."""
+        others, obstacles, pairs = world
+        n_max, tolerance = self.model.params.n_max, self.settings.tolerance
         backups = self.backup_commands(state)
         blends = np.asarray(self.settings.blends)[:, None, None]
         candidates = np.vstack([(u_nom[0] + blends * (backups - u_nom[0])).reshape(-1, 3), backups])
         candidates = self.model.saturate_accel(np.repeat(state, len(candidates), 0), candidates)
-        options = self.margins(*self._next(position, velocity, candidates), traffic, obstacles)  # (C, B, K)
+        next_positions, next_velocities = self._next(position, velocity, candidates)
+        options, cv_next = self._evaluate(next_positions, next_velocities, others, obstacles, pairs,
+                                          np.full(len(candidates), self.period))  # (C, B, kinds), (C, K)
+        change = circles.own_change(next_positions, next_velocities, n_max)
         h_next = options.min(axis=2).max(axis=1)
+        pair_next = np.maximum(circles.barrier + change, cv_next).min(axis=1, initial=math.inf)
         deviation = np.linalg.norm(candidates - u_nom, axis=1)
-        admissible = np.flatnonzero(h_next >= threshold)
-        self.changes += 1
-        fallback = False
-        if len(admissible):
-            choice = int(admissible[np.argmin(deviation[admissible])])
-        elif h_next.max() >= min(h_now, -self.settings.tolerance):  # safe within tolerance or not worse: no fallback
-            choice = int(np.argmax(h_next))
-        else:
-            static_best = options[..., :STATIC_KINDS].min(axis=2).max(axis=1)
-            choice = int(np.lexsort((-h_next, -np.minimum(static_best, 0.0)))[0])
-            fallback = True
-            self.fallbacks += 1
-        return FilterResult(candidates[choice], True, fallback, float(deviation[choice]), float(h_now), binding)
+        strict = (h_next >= (1 - self.alpha) * h_now) & pairs_kept(cv_next, change, True)
+        relaxed = (h_next >= min(h_now, -tolerance)) & pairs_kept(cv_next, change, False)
+        combined = np.minimum(h_next, pair_next)
+        if strict.any():
+            admissible = np.flatnonzero(strict)
+            return candidates, int(admissible[np.argmin(deviation[admissible])]), False
+        if relaxed.any():  # safe within the tolerance, or not getting worse: no fallback
+            admissible = np.flatnonzero(relaxed)
+            return candidates, int(admissible[np.argmax(combined[admissible])]), False
+        static_best = options[..., :STATIC_KINDS].min(axis=2).max(axis=1)
+        self.fallbacks += 1
+        return candidates, int(np.lexsort((-combined, -np.minimum(static_best, 0.0)))[0]), True

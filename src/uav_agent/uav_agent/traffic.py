@@ -6,9 +6,10 @@ link_draws.message_uniform, vectorized over the senders: the same hash, so a mes
 consensus loses is lost here too): a row is lost with ``loss_probability``, else released
 ``extra_delay`` + jitter after its stamp. :meth:`TrafficPicture.known` returns, at the agent's time
 ``now``, each other UAV's newest released state and its age, never the world's undelayed truth.
-A UAV not heard for ``timeout`` s drops out (its prediction would be meaningless); one that holds,
-has arrived or collided stays in with its last state: the filter predicts every UAV at constant
-velocity and assumes no cooperation.
+A UAV not heard for ``timeout`` s drops out (its prediction would be meaningless). A UAV whose last
+state says FLYING flies under its agent, and so under this same filter: it cooperates (the pair
+barrier of safety_filter); one that holds, has arrived or collided stays in with its last state as
+non-cooperating (predicted at constant velocity).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from numpy.typing import NDArray
 
 from uav_agent.link_draws import DRAW_JITTER, DRAW_LOSS, message_uniforms
 from uav_agent.safety_filter import Traffic
+from world_sim.uav_modes import MODE_FLYING
 
 if TYPE_CHECKING:
     from uav_agent.agent_core import LinkSettings
@@ -29,15 +31,16 @@ class TrafficPicture:
 
     def __init__(self, uav_id: int, link: LinkSettings, seed: int, timeout: float) -> None:
         self.uav_id, self.link, self.seed, self.timeout = int(uav_id), link, int(seed), float(timeout)
-        self.pending: list[tuple[NDArray, NDArray, float, NDArray, NDArray]] = []  # (release, ids, stamp, x, v)
+        self.pending: list[tuple[NDArray, ...]] = []  # (release, ids, stamp, positions, velocities, modes)
         self.ids = np.zeros(0, dtype=np.int64)
         self.stamps = np.zeros(0)
         self.positions = np.zeros((0, 3))
         self.velocities = np.zeros((0, 3))
+        self.modes = np.zeros(0, dtype=np.int64)
         self.lost = 0
 
-    def receive(self, stamp: float, ids: NDArray, positions: NDArray, velocities: NDArray) -> None:
-        """One swarm snapshot (every UAV's state of ``stamp``); this UAV's own row is ignored."""
+    def receive(self, stamp: float, ids: NDArray, positions: NDArray, velocities: NDArray, modes: NDArray) -> None:
+        """One swarm snapshot (every UAV's state and mode of ``stamp``); this UAV's own row is ignored."""
         ids = np.asarray(ids, dtype=np.int64)
         keep = (ids != self.uav_id) & np.isfinite(positions).all(axis=1) & np.isfinite(velocities).all(axis=1)
         link = self.link
@@ -48,19 +51,21 @@ class TrafficPicture:
         release = np.full(len(ids), stamp + link.extra_delay)
         if link.delay_jitter > 0:
             release += link.delay_jitter * message_uniforms(self.seed, self.uav_id, ids, stamp, DRAW_JITTER)
-        self.pending.append((release[keep], ids[keep], float(stamp), positions[keep], velocities[keep]))
+        self.pending.append((release[keep], ids[keep], np.float64(stamp), positions[keep], velocities[keep],
+                             np.asarray(modes, dtype=np.int64)[keep]))
 
     def _release(self, now: float) -> None:
         still = []
-        for release, ids, stamp, positions, velocities in sorted(self.pending, key=lambda item: item[2]):
+        for release, ids, stamp, positions, velocities, modes in sorted(self.pending, key=lambda item: float(item[2])):
             ready = release <= now
             if ready.any():
-                self._update(ids[ready], stamp, positions[ready], velocities[ready])
+                self._update(ids[ready], float(stamp), positions[ready], velocities[ready], modes[ready])
             if not ready.all():
-                still.append((release[~ready], ids[~ready], stamp, positions[~ready], velocities[~ready]))
+                wait = ~ready
+                still.append((release[wait], ids[wait], stamp, positions[wait], velocities[wait], modes[wait]))
         self.pending = still
 
-    def _update(self, ids: NDArray, stamp: float, positions: NDArray, velocities: NDArray) -> None:
+    def _update(self, ids: NDArray, stamp: float, positions: NDArray, velocities: NDArray, modes: NDArray) -> None:
         new = np.setdiff1d(ids, self.ids)
         if len(new):
             self.ids = np.concatenate([self.ids, new])
@@ -69,12 +74,14 @@ class TrafficPicture:
             self.stamps = np.concatenate([self.stamps, np.full(len(new), -np.inf)])[order]
             self.positions = np.concatenate([self.positions, np.zeros((len(new), 3))])[order]
             self.velocities = np.concatenate([self.velocities, np.zeros((len(new), 3))])[order]
+            self.modes = np.concatenate([self.modes, np.zeros(len(new), dtype=np.int64)])[order]
         rows = np.searchsorted(self.ids, ids)
         newer = stamp > self.stamps[rows]
         rows = rows[newer]
         self.stamps[rows] = stamp
         self.positions[rows] = positions[newer]
         self.velocities[rows] = velocities[newer]
+        self.modes[rows] = modes[newer]
 
     def known(self, now: float) -> Traffic:
         """Every other UAV's newest state released by ``now`` and not older than ``timeout``."""
@@ -82,4 +89,4 @@ class TrafficPicture:
         ages = now - self.stamps
         fresh = (ages >= 0) & (ages <= self.timeout)
         return Traffic(self.positions[fresh], self.velocities[fresh], ages[fresh],
-                       tuple(self.ids[fresh].tolist()))
+                       tuple(self.ids[fresh].tolist()), self.modes[fresh] == MODE_FLYING)
