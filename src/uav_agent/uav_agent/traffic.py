@@ -14,6 +14,7 @@ non-cooperating (predicted at constant velocity).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,12 +27,28 @@ from world_sim.uav_modes import MODE_FLYING
 if TYPE_CHECKING:
     from uav_agent.agent_core import LinkSettings
 
+@dataclass(frozen=True)
+class _Snapshot:
+    """The rows of one swarm snapshot still on their way (released at ``release``)."""
+
+    stamp: float
+    release: NDArray[np.float64]
+    ids: NDArray[np.int64]
+    positions: NDArray[np.float64]
+    velocities: NDArray[np.float64]
+    modes: NDArray[np.int64]
+
+    def rows(self, keep: NDArray[np.bool_]) -> _Snapshot:
+        return _Snapshot(self.stamp, self.release[keep], self.ids[keep], self.positions[keep], self.velocities[keep],
+                         self.modes[keep])
+
+
 class TrafficPicture:
     """The other UAVs' last released states as one agent knows them (module docstring)."""
 
     def __init__(self, uav_id: int, link: LinkSettings, seed: int, timeout: float) -> None:
         self.uav_id, self.link, self.seed, self.timeout = int(uav_id), link, int(seed), float(timeout)
-        self.pending: list[tuple[NDArray, ...]] = []  # (release, ids, stamp, positions, velocities, modes)
+        self.pending: list[_Snapshot] = []
         self.ids = np.zeros(0, dtype=np.int64)
         self.stamps = np.zeros(0)
         self.positions = np.zeros((0, 3))
@@ -51,21 +68,21 @@ class TrafficPicture:
         release = np.full(len(ids), stamp + link.extra_delay)
         if link.delay_jitter > 0:
             release += link.delay_jitter * message_uniforms(self.seed, self.uav_id, ids, stamp, DRAW_JITTER)
-        self.pending.append((release[keep], ids[keep], np.float64(stamp), positions[keep], velocities[keep],
-                             np.asarray(modes, dtype=np.int64)[keep]))
+        self.pending.append(_Snapshot(float(stamp), release, ids, np.asarray(positions, float),
+                                      np.asarray(velocities, float), np.asarray(modes, dtype=np.int64)).rows(keep))
 
     def _release(self, now: float) -> None:
         still = []
-        for release, ids, stamp, positions, velocities, modes in sorted(self.pending, key=lambda item: float(item[2])):
-            ready = release <= now
+        for snapshot in sorted(self.pending, key=lambda item: item.stamp):
+            ready = snapshot.release <= now
             if ready.any():
-                self._update(ids[ready], float(stamp), positions[ready], velocities[ready], modes[ready])
+                self._update(snapshot.rows(ready))
             if not ready.all():
-                wait = ~ready
-                still.append((release[wait], ids[wait], stamp, positions[wait], velocities[wait], modes[wait]))
+                still.append(snapshot.rows(~ready))
         self.pending = still
 
-    def _update(self, ids: NDArray, stamp: float, positions: NDArray, velocities: NDArray, modes: NDArray) -> None:
+    def _update(self, snapshot: _Snapshot) -> None:
+        ids = snapshot.ids
         new = np.setdiff1d(ids, self.ids)
         if len(new):
             self.ids = np.concatenate([self.ids, new])
@@ -76,12 +93,12 @@ class TrafficPicture:
             self.velocities = np.concatenate([self.velocities, np.zeros((len(new), 3))])[order]
             self.modes = np.concatenate([self.modes, np.zeros(len(new), dtype=np.int64)])[order]
         rows = np.searchsorted(self.ids, ids)
-        newer = stamp > self.stamps[rows]
+        newer = snapshot.stamp > self.stamps[rows]
         rows = rows[newer]
-        self.stamps[rows] = stamp
-        self.positions[rows] = positions[newer]
-        self.velocities[rows] = velocities[newer]
-        self.modes[rows] = modes[newer]
+        self.stamps[rows] = snapshot.stamp
+        self.positions[rows] = snapshot.positions[newer]
+        self.velocities[rows] = snapshot.velocities[newer]
+        self.modes[rows] = snapshot.modes[newer]
 
     def known(self, now: float) -> Traffic:
         """Every other UAV's newest state released by ``now`` and not older than ``timeout``."""

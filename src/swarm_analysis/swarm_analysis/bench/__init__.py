@@ -10,6 +10,7 @@ Without NAME (or when the first argument is an option) it runs the paper's Table
 * ``runtime``     — swarm_analysis.bench.runtime: achieved real-time factor, CPU per agent, latency.
 * ``degradation`` — swarm_analysis.bench.degradation: formation error / mission vs loss and delay.
 * ``formation``   — swarm_analysis.bench.formation: controller ablation under disturbances, loss and delay.
+* ``safety``      — swarm_analysis.bench.safety: the safety filter's implied encounter ranges, cost per call.
 
 ``NAME --help`` shows that benchmark's options; an unknown
 NAME prints the usage on stderr and exits with status 2. The modules are imported lazily, so one benchmark's heavy
@@ -29,6 +30,7 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "runtime": ("swarm_analysis.bench.runtime", "real-time factor, CPU per agent, state->command latency"),
     "degradation": ("swarm_analysis.bench.degradation", "formation/mission under message loss and delay"),
     "formation": ("swarm_analysis.bench.formation", "formation controller ablation: consensus on/off/leader-only"),
+    "safety": ("swarm_analysis.bench.safety", "safety filter: encounter ranges of its safe set, cost per call"),
 }
 
 
