@@ -5,7 +5,9 @@ monitor) and one uav_agent.agent_core.FormationAgent per UAV, and passes between
 nodes pass over their topics, in the lockstep order of the running system: at control instant
 t_k every agent is given its own state and the states of t_k of the UAVs it listens to (graph
 neighbours, and the leader for the reference ``leader``), with their modes; its command for t_k
-is applied over [t_k, t_{k+1}). The agents' link emulation (delay τ, injected loss, jitter) is
+is applied over [t_k, t_{k+1}). With ``safety_filter`` every agent also hears every UAV's state of
+t_k (the /swarm/states the nodes' filters take) and filters its command as the node does
+(uav_agent.safety_filter, the node's default settings). The agents' link emulation (delay τ, injected loss, jitter) is
 theirs, seeded per agent as in the nodes (``seed``). What is left out is the transport: no
 message is lost or late except by that emulation, which is what a lockstep run of the nodes
 gives, too. The agents are separate objects as they are separate processes; looping over them is
@@ -30,7 +32,8 @@ from swarm_node.parameters import Parameter
 from uav_agent.agent_core import FormationAgent, LinkSettings
 from uav_agent.agent_parameters import PARAMETERS as AGENT
 from uav_agent.formation_config import FormationConfig
-from world_sim.dynamics import FixedWingParams, make_model
+from uav_agent.safety_filter import Hazards, SafetyFilter, SafetySettings
+from world_sim.dynamics import FixedWingModel, FixedWingParams, make_model
 from world_sim.lockstep import steps_per_period
 from world_sim.scenario import Scenario
 from world_sim.simulation import MODE_ARRIVED, MODE_COLLIDED, WorldSimulation
@@ -54,6 +57,7 @@ class FlightSettings:
     status_period: float = _default(AGENT, "status_period")  # s between formation samples
     duration: float = np.inf  # s of simulated time at most
     settle_time: float = 0.0  # s, formation errors count from then on
+    safety_filter: bool = False  # every agent filters its commands (fixed wing only)
 
 
 def fly_formation(scenario: Scenario, config: FormationConfig, plan: Mapping[int, tuple[NDArray, NDArray]],
@@ -65,6 +69,8 @@ def fly_formation(scenario: Scenario, config: FormationConfig, plan: Mapping[int
     rows = {uav_id: scenario.index_of(uav_id) for uav_id in ids}
     order = [rows[uav_id] for uav_id in ids]
     agents = planned_agents(ids, config, plan, link, seed)
+    if settings.safety_filter:
+        enable_safety(agents, scenario, world.model, settings.control_period)
     trace = TraceBuilder(ids)
     steps = steps_per_period(settings.control_period, settings.step_size)
     accelerations = np.zeros((len(ids), 3))
@@ -96,6 +102,16 @@ def flight_world(scenario: Scenario, settings: FlightSettings, disturbance_seed:
                            command_timeout=settings.command_timeout, disturbance_seed=disturbance_seed)
 
 
+def enable_safety(agents: list[FormationAgent], scenario: Scenario, model: Any, period: float) -> None:
+    """Every agent's safety filter as the node builds it (the world's vehicle, the node's default settings)."""
+    if not isinstance(model, FixedWingModel):
+        raise ValueError("safety_filter: the filter models the fixed wing")
+    timeout = float(_default(AGENT, "safety_traffic_timeout"))
+    for agent in agents:
+        agent.enable_safety(SafetyFilter(Hazards.of(scenario, agent.uav_id), model, SafetySettings(), period,
+                                         agent.uav_id), timeout)
+
+
 def planned_agents(ids: list[int], config: FormationConfig, plan: Mapping[int, tuple[NDArray, NDArray]],
                    link: LinkSettings, seed: int) -> list[FormationAgent]:
     """One agent per UAV, each given the whole plan and its own path at t = 0 (ValueError if one rejects it)."""
@@ -115,10 +131,14 @@ def command_agents(agents: list[FormationAgent], rows: Mapping[int, int], now: f
     where an agent commands; its formation sample goes to ``trace`` when one is given (a status instant).
     """
     active = np.zeros(len(agents), dtype=bool)
+    ids = np.array(list(rows), dtype=np.int64)
+    order = [rows[uav_id] for uav_id in rows]
     for agent in agents:
         row = rows[agent.uav_id]
         if modes[row] in (MODE_ARRIVED, MODE_COLLIDED):  # the node sends no command either
             continue
+        if agent.safety is not None:
+            agent.on_swarm_states(now, ids, positions[order], velocities[order], modes[order])
         agent.on_own_state(now, positions[row], velocities[row])
         for sender in agent.input_ids:
             other = rows[sender]

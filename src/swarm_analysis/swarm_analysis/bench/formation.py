@@ -1,6 +1,7 @@
 """Ablation of the formation controller: what the delayed consensus and the leader reference buy.
 
     ./scripts/swarm bench formation [--seeds 10] [--duration 300] [--settle 30] [--workers 2] [--out results/bench]
+        [--safety-filter on|off] [--controllers on,leader-only,off] [--links nominal,...]
 
 Grid (every cell flies paper scenario 1's nine UAVs, Table 3 line abreast, the straight baseline
 plan, identical in every cell, so that only the formation controller differs):
@@ -15,6 +16,10 @@ plan, identical in every cell, so that only the formation controller differs):
 * link — ``nominal`` (τ of config/formation.yaml), ``20 % loss``, ``τ = 0.5 τ*`` and ``τ = 1.2 τ*``
   with τ* the delay margin of the flown controller (uav_agent.delay_margin.leader_follower_margin
   with the ``on`` gains).
+
+``--safety-filter on`` flies every cell with the agents' safety filter (uav_agent.safety_filter, the
+node's defaults; default off: the controller alone); ``--controllers`` and ``--links`` select part
+of the grid (e.g. the filter's formation cost: ``--controllers on --links nominal``, on vs off).
 
 Each cell is flown with ``--seeds`` seeds (the agents' loss/jitter seed and the world's
 turbulence seed). Cells without any randomness (no turbulence, no loss) are flown once: every
@@ -38,6 +43,7 @@ import os
 import platform
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
@@ -78,7 +84,7 @@ def link_settings(config: FormationConfig, link: str, tau_star: float) -> LinkSe
 
 
 def fly_cell_run(scenario_path: str, formation_path: str, controller: str, link: str, seed: int,
-                 duration: float, settle_time: float) -> dict[str, Any]:
+                 duration: float, settle_time: float, safety_filter: bool = False) -> dict[str, Any]:
     """One run of the grid (a worker task): the run's summary plus its cell and seed."""
     from swarm_planner.mission.planning import plan_swarm
 
@@ -89,7 +95,8 @@ def fly_cell_run(scenario_path: str, formation_path: str, controller: str, link:
     began = time.process_time()
     summary = fly_formation(scenario, controller_config(config, controller), paths,
                             link_settings(config, link, tau_star), seed=seed, disturbance_seed=seed,
-                            settings=FlightSettings(duration=duration, settle_time=settle_time))
+                            settings=FlightSettings(duration=duration, settle_time=settle_time,
+                                                    safety_filter=safety_filter))
     summary.update(controller=controller, link=link, seed=seed, cpu_s=time.process_time() - began)
     return summary
 
@@ -104,7 +111,24 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--formation", type=Path, default=CONFIG_DIR / "formation.yaml")
     parser.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1)
     parser.add_argument("--out", type=Path, default=Path("results/bench"))
+    parser.add_argument("--safety-filter", choices=("on", "off"), default="off",
+                        help="fly every cell with the agents' safety filter (default off: the controller alone)")
+    parser.add_argument("--controllers", type=_subset(CONTROLLERS), default=list(CONTROLLERS),
+                        help=f"comma-separated, of {', '.join(CONTROLLERS)} (default all)")
+    parser.add_argument("--links", type=_subset(LINKS), default=list(LINKS),
+                        help=f"comma-separated, of {', '.join(LINKS)} (default all)")
     return parser.parse_args(argv)
+
+
+def _subset(choices: tuple[str, ...]) -> Callable[[str], list[str]]:
+    def parse(text: str) -> list[str]:
+        items = [item.strip() for item in text.split(",") if item.strip()]
+        unknown = [item for item in items if item not in choices]
+        if unknown or not items:
+            raise argparse.ArgumentTypeError(f"expected some of {', '.join(choices)}, got {text!r}")
+        return items
+
+    return parse
 
 
 def grid(args: argparse.Namespace) -> list[tuple[str, str, str, str, int]]:
@@ -113,8 +137,8 @@ def grid(args: argparse.Namespace) -> list[tuple[str, str, str, str, int]]:
     for disturbance, file in DISTURBANCES.items():
         path = str(CONFIG_DIR / file)
         turbulent = not load_scenario(path).disturbances.wind.calm
-        for controller in CONTROLLERS:
-            for link in LINKS:
+        for controller in args.controllers:
+            for link in args.links:
                 random = turbulent or link == "20 % loss"
                 runs += [(disturbance, path, controller, link, seed) for seed in range(args.seeds if random else 1)]
     return runs
@@ -185,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     with compute_pool(args.workers) as pool:
         futures = {pool.submit(fly_cell_run, path, str(args.formation), controller, link, seed, args.duration,
-                               args.settle):
+                               args.settle, args.safety_filter == "on"):
                    disturbance for disturbance, path, controller, link, seed in runs}
         for done, future in enumerate(as_completed(futures), 1):
             result = future.result()
@@ -202,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
               "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()},
               "code": code_state(), "wall_s": time.monotonic() - began, "tau_star_lf": tau_star,
               "formation": str(args.formation), "duration_s": args.duration, "settle_s": args.settle,
+              "safety_filter": args.safety_filter,
               "rows": rows, "runs": results}
     (args.out / "bench_formation.json").write_text(json.dumps(report, indent=2) + "\n")
     (args.out / "formation.md").write_text(table)

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from swarm_analysis.bench.plan_scale import calibration
 from swarm_analysis.bench.runtime.cases import (
     DEFAULT_CASES,
     LIGHT_PLANNER,
@@ -55,6 +56,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="world stepping of every case (default lockstep; free needs a finite RTF)")
     parser.add_argument("--agent-topics", choices=("swarm", "uav"), default="swarm",
                         help="topics of grouped agents (launcher --agent-topics; default swarm)")
+    parser.add_argument("--safety-filter", choices=("on", "off"), default="on",
+                        help="the agents' safety filter (launcher --safety-filter; default on)")
+    parser.add_argument("--allow-infeasible", action="store_true",
+                        help="fly plans with infeasible UAVs (launcher --allow-infeasible)")
     parser.add_argument("--quick", action="store_true", help=f"cases {QUICK_CASES}, 10 s windows")
     parser.add_argument("--out", type=Path, default=Path("results") / "bench",
                         help="output folder of bench_runtime.json (default results/bench)")
@@ -87,7 +92,8 @@ def spec_for(case: Case, args: argparse.Namespace, folder: Path) -> RunSpec:
     return RunSpec(case.name, scenario, formation, case.n_uavs, case.agents_per_process, case.rtfs,
                    window=args.window, timeout=timeout, algorithm=algorithm, settings=settings, probe_uavs=probe,
                    startup_timeout=startup, discovery_server=args.discovery_server, stepping=args.stepping,
-                   agent_topics=args.agent_topics)
+                   agent_topics=args.agent_topics, safety_filter=args.safety_filter,
+                   allow_infeasible=args.allow_infeasible)
 
 
 def _fmt(value: float | None, spec: str, scale: float = 1.0) -> str:
@@ -154,6 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     began, code = time.monotonic(), code_state()
     load_before = os.getloadavg()
+    calibrations = [calibration()]
     print(f"bench_runtime: {len(args.cases)} runs, {args.window:g} wall s of simulated flight per RTF, on "
           f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')}; load average {load_before[0]:.2f} on "
           f"{os.cpu_count()} CPUs", file=sys.stderr, flush=True)
@@ -181,8 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     report = {
         "config": {"cases": [{**c.__dict__, "name": c.name} for c in args.cases], "window_wall_s": args.window,
                    "settle_s": args.settle, "algorithm": args.algorithm, "stepping": args.stepping,
+                   "safety_filter": args.safety_filter, "allow_infeasible": args.allow_infeasible,
                    "probe_uavs": args.probe_uavs,
                    "sample_period_s": args.sample_period, "light_planner": list(LIGHT_PLANNER)},
+        "calibration_s": [*calibrations, calibration()],
         "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
                     "loadavg_before": load_before, "loadavg_after": os.getloadavg(),
                     "ros_domain_id": os.environ.get("ROS_DOMAIN_ID", "0")},
@@ -192,7 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     (args.out / "bench_runtime.json").write_text(json.dumps(report, indent=2) + "\n")
     print(text_table(rows))
     print(f"machine: {os.cpu_count()} CPUs, load average before/after {load_before[0]:.2f} / "
-          f"{report['machine']['loadavg_after'][0]:.2f}; total {report['wall_time_s']:.0f} s")
+          f"{report['machine']['loadavg_after'][0]:.2f}; calibration (bench.plan_scale) "
+          + " / ".join(f"{c * 1e3:.0f}" for c in report["calibration_s"]) + f" ms; total {report['wall_time_s']:.0f} s")
     print(f"wrote {args.out / 'bench_runtime.json'}")
     return 0 if all("error" not in run for run in runs) else 1
 

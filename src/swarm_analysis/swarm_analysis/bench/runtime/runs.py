@@ -43,6 +43,8 @@ class RunSpec:
     discovery_server: bool = False  # a Fast DDS Discovery Server for the probe and every node
     stepping: str = "lockstep"  # world_sim stepping (launcher --stepping)
     agent_topics: str = "swarm"  # topics of grouped agents (launcher --agent-topics)
+    safety_filter: str = "on"  # the agents' safety filter (launcher --safety-filter)
+    allow_infeasible: bool = False  # fly a plan with infeasible UAVs (launcher --allow-infeasible)
 
     @property
     def batched(self) -> bool:
@@ -109,7 +111,9 @@ def launcher_command(spec: RunSpec, out: Path) -> list[str]:
         command += ["--startup-timeout", f"{spec.startup_timeout:g}"]
     command += ["run", str(spec.scenario), "--out", str(out), "--rtf", rtf_label(spec.rtfs[0]),
                 "--agents-per-process", str(spec.agents_per_process), "--formation", str(spec.formation),
-                "--stepping", spec.stepping, "--agent-topics", spec.agent_topics]
+                "--stepping", spec.stepping, "--agent-topics", spec.agent_topics, "--safety-filter", spec.safety_filter]
+    if spec.allow_infeasible:
+        command.append("--allow-infeasible")
     if spec.timeout is not None:
         command += ["--timeout", f"{spec.timeout:g}"]
     if spec.algorithm:
