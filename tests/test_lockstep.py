@@ -204,7 +204,8 @@ def test_scenario1_with_loss_is_the_same_idle_loaded_capped_and_uncapped(tmp_pat
 @pytest.mark.ros
 @pytest.mark.slow
 def test_scenario2_with_a_replan_is_the_same_idle_and_loaded(tmp_path):
-    args = ["config/scenario2.yaml", "--timeout", "200", "--control-period", "0.2"]  # (0.1 s: the test above)
+    # (0.1 s: the test above); the light planner's plan is not feasible for every UAV: flown all the same
+    args = ["config/scenario2.yaml", "--timeout", "200", "--control-period", "0.2", "--allow-infeasible"]
     idle = run_recorded(tmp_path, "idle", *args)
     assert idle[0]["replans"] >= 1, idle[0]
     plans_flown = {row[-1] for row in idle[1]["/uav0/state"]}

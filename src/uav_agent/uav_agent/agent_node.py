@@ -19,6 +19,12 @@ a stamp as one swarm_msgs/SwarmCommand on /swarm/commands and one FormationStatu
 out only while someone subscribes). The launcher batches grouped agents; a single one keeps the
 per-UAV topics.
 
+The safety filter (``safety_filter``, uav_agent.safety_filter) takes every UAV's state from
+/swarm/states, one subscription per process, through the agent's link emulation; on the per-UAV
+topics an own state of stamp t also waits for the /swarm/states of t (lockstep runs stay
+reproducible). With odometry input (a foreign stack) it takes /swarm/states when someone
+publishes it, and the graph neighbours' odometry.
+
 Standard interfaces (``state_input: odometry``): nav_msgs/Odometry on /uavN/odom (remappable):
 position in the world ENU frame ``world_frame``, body-frame twist rotated by the attitude (REP 105),
 stamps in simulated time; the UAV counts as flying, and a new plan takes effect at the first own
@@ -87,7 +93,10 @@ class AgentNode(Node):
         self.plans = self.plan_store.plans  # {plan id: {uav id: (times, waypoints)}}, shared by the process
         self.applied_plan: int | None = None
         state_input = values["state_input"]
-        traffic_input = (TRAFFIC_INPUT,) if values["safety_filter"] and state_input != "swarm_states" else ()
+        # the /swarm/states of the stamp is waited for on the per-UAV topics of this project's world; with odometry
+        # (a foreign stack) it is taken when someone publishes it, and the neighbours' odometry is traffic too
+        traffic_input = (TRAFFIC_INPUT,) if values["safety_filter"] and state_input == "swarm" else ()
+        self.odometry_traffic = bool(values["safety_filter"]) and state_input == "odometry"
         self.sync: InputSync[StateSample, LastCommand] = InputSync(
             tuple(self.agent.input_ids) + traffic_input, plan_known=lambda plan_id: plan_id in self.plans)
         self.vehicle = FixedWingModel(FixedWingParams(
@@ -154,6 +163,9 @@ class AgentNode(Node):
 
     def _on_neighbour_state(self, msg: StateSample) -> None:
         self.sync.neighbour_state(msg.uav_id, nanoseconds_of(msg.stamp))
+        if self.odometry_traffic:
+            self.agent.on_swarm_states(seconds_of(msg.stamp), np.array([msg.uav_id]), msg.position[None],
+                                       msg.velocity[None], np.array([msg.mode]))
         stamp, newest = seconds_of(msg.stamp), self.sync.newest_own
         now = seconds_of(newest.stamp) if newest is not None else stamp  # the agent's time: its newest own stamp
         reason = self.agent.on_neighbour_state(msg.uav_id, stamp, msg.position, msg.velocity, now, msg.mode)

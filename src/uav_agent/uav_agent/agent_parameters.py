@@ -27,7 +27,7 @@ SAFETY_FIELDS = {  # parameter -> SafetySettings field
     "safety_decay_rate": "decay_rate", "safety_traffic_horizon": "traffic_horizon",
     "safety_model_margin": "model_margin", "safety_age_growth": "age_growth",
     "safety_obstacle_speed_change": "obstacle_speed_change", "safety_traffic_timeout": "traffic_timeout",
-    "safety_tolerance": "tolerance",
+    "safety_tolerance": "tolerance", "safety_barrier_cap": "barrier_cap",
 }
 VEHICLE_PARAMETERS = ("climb_rate_max", "climb_rate_min", "control_period")  # the world's, passed by the run
 
@@ -95,6 +95,8 @@ PARAMETERS = table((
               "moving obstacle's velocity change, m/s (>= 0; the guarantee holds within it)", minimum=0.0),
     Parameter("safety_traffic_timeout", _SAFETY.traffic_timeout, "Safety filter: a UAV not heard for this long is "
               "no longer predicted, s (> 0)", minimum=0.0, open_minimum=True),
+    Parameter("safety_barrier_cap", _SAFETY.barrier_cap, "Safety filter: the barrier condition acts on min(h, "
+              "cap): commands are left alone while every margin exceeds it, m (> 0)", minimum=0.0, open_minimum=True),
     Parameter("safety_tolerance", _SAFETY.tolerance, "Safety filter: how far h may dip below 0 (sampling jitter) "
               "before a command counts as a fallback, m (>= 0)", minimum=0.0),
 ))

@@ -69,10 +69,11 @@ class SafetySettings:
     obstacle_speed_change: float = 5.0  # m/s, assumed bound on a moving obstacle's velocity change
     traffic_timeout: float = 10.0  # s, a UAV not heard for longer is no longer predicted
     tolerance: float = 2.0  # m, h may dip this far below 0 before it counts as a fallback (the sampled minimum jitters)
+    barrier_cap: float = 200.0  # m, the CBF condition acts on min(h, cap): far from every limit nothing is changed
 
     def __post_init__(self) -> None:
         for name in ("decay_rate", "traffic_horizon", "traffic_step", "model_margin", "age_growth",
-                     "obstacle_speed_change", "traffic_timeout", "tolerance"):
+                     "obstacle_speed_change", "traffic_timeout", "tolerance", "barrier_cap"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"safety {name}: must be a finite number >= 0, got {value!r}")
@@ -259,6 +260,9 @@ class PairCircles:
         age_margin = 2 * np.linalg.norm(pairs.velocities[:, :2], axis=1) * pairs.ages
         return cls(centre, float(radius), gaps / distances[:, None], distances - radius - radii - limit - age_margin)
 
+    def subset(self, keep: NDArray[np.bool_]) -> PairCircles:
+        return PairCircles(self.centre, self.radius, self.directions[keep], self.barrier[keep])
+
     def own_change(self, positions: NDArray, velocities: NDArray, n_max: float) -> NDArray:
         """(C, K) this UAV's half of the change of each h_ij for next states (C, 3): e_ij · Δc_i − Δr_i."""
         centres, radii = right_circles(positions, velocities, n_max)
@@ -351,6 +355,15 @@ class SafetyFilter:
         allowance = s.model_margin + float(speed.max() * spacing) * (1 + slope)
         return self.hazards.within_reach(centre, reach, low, high, allowance), slope
 
+    def _near_takeoff(self, position: NDArray, velocity: NDArray) -> bool:
+        """Whether a backup can reach into the UAV's take-off or landing zone (where the terrain rule is waived:
+        h jumps at its edge, so there only h(x⁺) ≥ 0 is asked, not the decay condition that would hold the UAV
+        in the zone)."""
+        speed = float(np.linalg.norm(velocity))
+        rate = self.model.params.n_max * G / max(speed, 1e-6)
+        reach = speed * (float(self.traffic_times[-1]) + 2 / rate) + self.hazards.scenario.safety.takeoff_radius
+        return bool(np.linalg.norm(self.hazards.takeoff_points - position[:2], axis=1).min() <= reach)
+
     def _clear(self, position: NDArray, velocity: NDArray) -> bool:
         """Whether no static hazard can bind within reach of this state or of any state one period on."""
         params = self.model.params
@@ -432,13 +445,16 @@ class SafetyFilter:
         self.commands += 1
         position, velocity = np.asarray(position, float), np.asarray(velocity, float)
         traffic = self._in_reach(position, velocity, traffic or Traffic.none())
-        if not (len(traffic.ages) or len(obstacles.ages)) and self._clear(position, velocity):
-            return FilterResult(np.asarray(nominal, float), False, False, 0.0, math.inf, "")  # nothing can bind
+        n_max, tolerance, cap = self.model.params.n_max, self.settings.tolerance, self.settings.barrier_cap
         cooperating = traffic.cooperates
         pairs, others = traffic.subset(cooperating), traffic.subset(~cooperating)
-        n_max, tolerance = self.model.params.n_max, self.settings.tolerance
         circles = PairCircles.of(position, velocity, pairs, self.hazards.scenario.safety.uav
                                  + self.settings.model_margin, n_max)
+        binds = circles.barrier < cap + 2 * self.model.params.v_max * self.period  # the others keep any command
+        if not binds.all():
+            pairs, circles = pairs.subset(binds), circles.subset(binds)
+        if not (len(pairs.ages) or len(others.ages) or len(obstacles.ages)) and self._clear(position, velocity):
+            return FilterResult(np.asarray(nominal, float), False, False, 0.0, math.inf, "")  # nothing can bind
         state = self._state(position, velocity)
         u_nom = self.model.saturate_accel(state, np.asarray(nominal, float)[None])
         positions, velocities = self._next(position, velocity, np.vstack([np.zeros((1, 3)), u_nom]), now=True)
@@ -448,7 +464,9 @@ class SafetyFilter:
         h_now, h_nominal = per_backup.max(axis=1)
         pair_now = np.maximum(circles.barrier, pair_cv[0])  # (K,) either barrier keeps the pair
         barrier = float(min(h_now, pair_now.min(initial=math.inf)))
-        threshold = (1 - self.alpha) * h_now
+        h_now, pair_now = min(h_now, cap), np.minimum(pair_now, cap)  # the condition acts near the limits only
+        decay = 1.0 if self._near_takeoff(position, velocity) else self.alpha
+        threshold = (1 - decay) * h_now
 
         def pairs_kept(cv_next: NDArray, change: NDArray, strict: bool) -> NDArray:
             """(C,) whether every pair's condition holds: its own half of the circle barrier's decay, or
@@ -465,22 +483,28 @@ class SafetyFilter:
         if backup_kept and pairs_kept(pair_cv[1:], nominal_change, True)[0]:
             return FilterResult(u_nom[0], False, False, 0.0, barrier, "")
         binding = KINDS[int(margins[1, int(per_backup[1].argmax())].argmin())] if not backup_kept else "separation"
+        candidates, choice, fallback = self._correct(position, velocity, state, u_nom, float(h_now), float(threshold),
+                                                     circles, pair_now, (others, obstacles, pairs), pairs_kept)
+        if choice == 0 and not fallback:  # the nominal stays safe (h jumped, e.g. at the take-off zone): unchanged
+            return FilterResult(u_nom[0], False, False, 0.0, barrier, "")
         self.changes += 1
-        candidates, choice, fallback = self._correct(position, velocity, state, u_nom, float(h_now), circles, pair_now,
-                                                     (others, obstacles, pairs), pairs_kept)
         deviation = float(np.linalg.norm(candidates[choice] - u_nom[0]))
         return FilterResult(candidates[choice], True, fallback, deviation, barrier, binding)
 
     def _correct(self, position: NDArray, velocity: NDArray, state: NDArray, u_nom: NDArray, h_now: float,
-                 circles: PairCircles, pair_now: NDArray, world: tuple[Traffic, MovingObstacles, Traffic],
+                 threshold: float, circles: PairCircles, pair_now: NDArray,
+                 world: tuple[Traffic, MovingObstacles, Traffic],
                  pairs_kept: Callable[[NDArray, NDArray, bool], NDArray]) -> tuple[NDArray, int, bool]:
-        """The nominal is not admissible: the candidates (C, 3), the one flown and whether it is the fallback."""
+        """The nominal is not admissible: the candidates (C, 3; the nominal first), the one flown and whether it is
+        the fallback. Preferred: the closest candidate that keeps the decay condition; else, from a safe state,
+        the closest that stays safe (within the tolerance; h jumps, e.g. where the take-off waiver ends), from
+        an unsafe one the one that recovers most without getting worse; else the fallback."""
         others, obstacles, pairs = world
         n_max, tolerance = self.model.params.n_max, self.settings.tolerance
         backups = self.backup_commands(state)
         blends = np.asarray(self.settings.blends)[:, None, None]
         candidates = np.vstack([(u_nom[0] + blends * (backups - u_nom[0])).reshape(-1, 3), backups])
-        candidates = self.model.saturate_accel(np.repeat(state, len(candidates), 0), candidates)
+        candidates = np.vstack([u_nom, self.model.saturate_accel(np.repeat(state, len(candidates), 0), candidates)])
         next_positions, next_velocities = self._next(position, velocity, candidates)
         options, cv_next = self._evaluate(next_positions, next_velocities, others, obstacles, pairs,
                                           np.full(len(candidates), self.period))  # (C, B, kinds), (C, K)
@@ -488,7 +512,7 @@ class SafetyFilter:
         h_next = options.min(axis=2).max(axis=1)
         pair_next = np.maximum(circles.barrier + change, cv_next).min(axis=1, initial=math.inf)
         deviation = np.linalg.norm(candidates - u_nom, axis=1)
-        strict = (h_next >= (1 - self.alpha) * h_now) & pairs_kept(cv_next, change, True)
+        strict = (h_next >= threshold) & pairs_kept(cv_next, change, True)
         relaxed = (h_next >= min(h_now, -tolerance)) & pairs_kept(cv_next, change, False)
         combined = np.minimum(h_next, pair_next)
         if strict.any():
@@ -496,7 +520,9 @@ class SafetyFilter:
             return candidates, int(admissible[np.argmin(deviation[admissible])]), False
         if relaxed.any():  # safe within the tolerance, or not getting worse: no fallback
             admissible = np.flatnonzero(relaxed)
-            return candidates, int(admissible[np.argmax(combined[admissible])]), False
+            safe = h_now >= 0 and pair_now.min(initial=math.inf) >= 0
+            best = np.argmin(deviation[admissible]) if safe else np.argmax(combined[admissible])
+            return candidates, int(admissible[best]), False
         static_best = options[..., :STATIC_KINDS].min(axis=2).max(axis=1)
         self.fallbacks += 1
         return candidates, int(np.lexsort((-combined, -np.minimum(static_best, 0.0)))[0]), True
