@@ -29,13 +29,14 @@ def run(tmp_path, *args: str, timeout: float = 900.0) -> tuple[int, dict, str]:
 
 @pytest.mark.ros
 def test_a_plan_with_infeasible_uavs_is_refused_before_the_clock_starts(tmp_path):
-    """Scenario 2 on straight lines: 6 of its 9 paths cross the terrain (the planner's diagnosis)."""
+    """Scenario 2 on straight lines: 6 of its 9 paths cross a cylinder's d_safe (the planner's diagnosis)."""
     code, summary, output = run(tmp_path, "config/scenario2.yaml", "--algorithm", "straight",
                                 "--agents-per-process", "9", timeout=300)
     assert code == 3, output
     assert summary["stop_reason"] == REFUSED and summary.get("samples", 0) <= 1  # the clock never left t = 0
     lines = [line for line in output.splitlines() if line.startswith("swarm run: plan: UAV")]
-    assert len(lines) == len(summary["plan_infeasible"]) == 6 and all("terrain" in line for line in lines), output
+    assert len(lines) == len(summary["plan_infeasible"]) == 6, output
+    assert "swarm run: plan: UAV 0: obstacle 0 on leg 1: 941.0 m inside d_safe" in lines, output
     assert "refused: 6 infeasible UAVs" in output
 
 

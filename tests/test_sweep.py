@@ -83,7 +83,7 @@ def test_planning_time_is_read_from_the_planner_log():
 def test_a_small_sweep_through_the_running_system(tmp_path):
     out = tmp_path / "sweep"
     command = [sys.executable, "-m", "swarm_analysis.sweep", "--scenario", "config/scenario1.yaml",
-               "--algorithms", "pso,fovppso", "--seeds", "2", "--jobs", "2", "--timeout", "20",
+               "--algorithms", "pso,fovppso", "--seeds", "2", "--jobs", "2", "--timeout", "20", "--allow-infeasible",
                "--set", "planner:max_iterations:=10", "--set", "planner:n_particles:=10", "--out", str(out)]
     result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
@@ -93,6 +93,7 @@ def test_a_small_sweep_through_the_running_system(tmp_path):
     assert all("failed" not in r for r in report["runs"]), report["runs"]
     assert {r["domain_id"] for r in report["runs"]} <= {80, 81}
     assert all(r["stop_reason"] == "simulated-time timeout" and r["planning_wall_s"] > 0 for r in report["runs"])
+    assert all(r["limit_breaches"] is not None and r["filter_fallbacks"] is not None for r in report["runs"])
     for run in report["runs"]:
         assert (out / "runs" / f"{run['algorithm']}-seed{run['seed']}" / "summary.json").is_file()
     stats = report["statistics"]

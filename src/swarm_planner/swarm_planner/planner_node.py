@@ -182,7 +182,14 @@ class PlannerNode(Node):
         self.sync_pub.publish(msg)
 
     def _log(self, level: str, message: str) -> None:
-        getattr(self.get_logger(), level)(message)
+        """The policy's messages (rclpy ties a severity to each call site: one call per level)."""
+        logger = self.get_logger()
+        if level == "error":
+            logger.error(message)
+        elif level == "warn":
+            logger.warn(message)
+        else:
+            logger.info(message)
 
     def stop(self) -> None:
         self.worker.stop()

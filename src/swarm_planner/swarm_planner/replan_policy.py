@@ -229,7 +229,7 @@ class ReplanPolicy:
             assert self.current_plan is not None
             kept = kept_infeasible(result)
             if kept:
-                self.log("warning", f"replan {job.plan_id}: UAVs {list(kept)} came out infeasible and keep their "
+                self.log("warn", f"replan {job.plan_id}: UAVs {list(kept)} came out infeasible and keep their "
                                     "previous paths")
             self.current_plan = merged_plan(self.current_plan, result)
         self.threat_time = math.inf
