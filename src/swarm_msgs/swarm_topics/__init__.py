@@ -42,11 +42,11 @@ PLAN_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
-EVENT_QOS = QoSProfile(
+EVENT_QOS = QoSProfile(  # kept for late joiners: the plan's feasibility goes out before the monitor may be up
     history=HistoryPolicy.KEEP_LAST,
     depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 PROGRESS_QOS = QoSProfile(  # a plan's whole optimizer history, kept for late joiners (recorder)
     history=HistoryPolicy.KEEP_LAST,

@@ -6,8 +6,9 @@ Ranges: for each encounter (two level UAVs in a flat world far from any wall) th
 at which both UAVs are still inside the safe set (uav_agent.safety_filter: the barrier the filter
 reports for a zero command is >= 0), by bisection, for a cooperating pair (the turning-circle pair
 barrier) and a non-cooperating one (constant-velocity prediction), at state ages 0, 0.5 and 2 s.
-Cost: the median wall time of one ``SafetyFilter.filter`` call with nothing in reach and with one
-cooperating UAV head-on in reach, beside the machine calibration of bench.plan_scale.
+Cost: the median wall time of one ``SafetyFilter.filter`` call with nothing in reach, with one
+cooperating UAV head-on at 2.5 km (in reach, not binding) and at 1 km (binding: the command is
+changed), beside the machine calibration of bench.plan_scale.
 """
 
 from __future__ import annotations
@@ -109,13 +110,17 @@ def main(argv: list[str] | None = None) -> int:
             ranges = [boundary(filters, direction, speeds, age, cooperating) for age in AGES]
             rows.append({"encounter": name, "cooperating": cooperating, "ages_s": list(AGES), "range_m": ranges})
             print(f"| {name} | " + " | ".join(f"{r:.0f} m" for r in ranges) + " |", flush=True)
-    ahead = CENTRE + np.array([2500.0, 0.0, 0.0])
-    head_on = Traffic(ahead[None], np.array([[-50.0, 0.0, 0.0]]), np.zeros(1), (1,), np.ones(1, bool))
+    def head_on(gap: float) -> Traffic:
+        return Traffic((CENTRE + np.array([gap, 0.0, 0.0]))[None], np.array([[-50.0, 0.0, 0.0]]), np.zeros(1), (1,),
+                       np.ones(1, bool))
+
     cost = {"nothing_in_reach_ms": call_time(filters[0], None),
-            "one_cooperating_uav_ms": call_time(filters[0], head_on)}
+            "one_cooperating_uav_far_ms": call_time(filters[0], head_on(2500.0)),
+            "one_cooperating_uav_binding_ms": call_time(filters[0], head_on(1000.0))}
     calibrations.append(calibration())
     print(f"\nfilter call: {cost['nothing_in_reach_ms']:.2f} ms with nothing in reach, "
-          f"{cost['one_cooperating_uav_ms']:.2f} ms with one cooperating UAV head-on at 2.5 km; "
+          f"{cost['one_cooperating_uav_far_ms']:.2f} ms with one cooperating UAV head-on at 2.5 km, "
+          f"{cost['one_cooperating_uav_binding_ms']:.2f} ms at 1 km (the command changed); "
           f"calibration {min(calibrations) * 1e3:.0f}-{max(calibrations) * 1e3:.0f} ms")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"ranges": rows, "cost": cost, "calibration_s": calibrations,
