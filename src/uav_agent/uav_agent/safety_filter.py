@@ -413,6 +413,25 @@ class SafetyFilter:
             dt[0] = 0.0
         return position + velocity * dt + 0.5 * accelerations * dt**2, velocity + accelerations * dt
 
+    def _converging(self, position: NDArray, velocity: NDArray, pairs: Traffic) -> NDArray[np.bool_]:
+        """(K,) False for the UAVs whose constant-velocity barrier with this UAV flying straight on stays above
+        the cap by more than one step can take from it (own and other's full acceleration over the look-ahead):
+        their pair condition then holds for any command (parallel or diverging tracks)."""
+        if not len(pairs.ages):
+            return np.zeros(0, bool)
+        s, params = self.settings, self.model.params
+        horizon = float(self.traffic_times[-1])
+        relative = pairs.positions + pairs.velocities * pairs.ages[:, None] - position  # the others now
+        closing = pairs.velocities - velocity
+        speed2 = np.maximum((closing**2).sum(axis=1), 1e-9)
+        when = np.clip(-(relative * closing).sum(axis=1) / speed2, 0.0, horizon)
+        closest = np.linalg.norm(relative + closing * when[:, None], axis=1)
+        span = pairs.ages + horizon
+        allowance = self.hazards.scenario.safety.uav + s.model_margin + s.age_growth * span \
+            + 0.5 * params.n_max * G * pairs.ages**2 + params.v_max * s.traffic_step
+        step = 2 * params.n_max * G * self.period * (horizon + self.period)
+        return closest - allowance < self.settings.barrier_cap + step
+
     def _in_reach(self, position: NDArray, velocity: NDArray, traffic: Traffic) -> Traffic:
         """The UAVs that could come within the separation limit during the look-ahead (the others cannot bind)."""
         if not len(traffic.ages):
@@ -450,7 +469,8 @@ class SafetyFilter:
         pairs, others = traffic.subset(cooperating), traffic.subset(~cooperating)
         circles = PairCircles.of(position, velocity, pairs, self.hazards.scenario.safety.uav
                                  + self.settings.model_margin, n_max)
-        binds = circles.barrier < cap + 2 * self.model.params.v_max * self.period  # the others keep any command
+        binds = (circles.barrier < cap + 2 * self.model.params.v_max * self.period) \
+            & self._converging(position, velocity, pairs)  # the others keep their condition for any command
         if not binds.all():
             pairs, circles = pairs.subset(binds), circles.subset(binds)
         if not (len(pairs.ages) or len(others.ages) or len(obstacles.ages)) and self._clear(position, velocity):
