@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from uav_agent.link_draws import DRAW_JITTER, DRAW_LOSS, message_uniforms
-from uav_agent.safety_filter import Traffic
+from uav_agent.safety_geometry import Traffic
 from world_sim.uav_modes import MODE_FLYING
 
 if TYPE_CHECKING:
