@@ -25,6 +25,7 @@ from swarm_planner.mission.timing import sample_legs
 from world_sim.obstacles import DynamicObstacles, StaticObstacles
 from world_sim.scenario import ConstraintLimits, CostParameters, SafetyDistances, load_scenario
 from world_sim.terrain import GaussianTerrain
+from world_sim.timed_path import max_departure_delay
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 FLAT = GaussianTerrain(np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2)))
@@ -231,6 +232,17 @@ def test_turn_and_climb_angles_by_hand():
     np.testing.assert_allclose(climb_angles(path)[0], [math.pi / 4, 0.0, 0.0])
     vertical = np.array([[[0, 0, 0], [0, 0, 100], [100, 0, 100]]], dtype=float)
     assert turn_angles(vertical)[0, 0] == 0.0 and climb_angles(vertical)[0, 0] == pytest.approx(math.pi / 2)
+
+
+def test_a_departure_delay_is_flown_at_the_delay_speed_from_the_start_until_it_is_made_up():
+    path = np.array([[0.0, 0.0, 0.0], [1000.0, 0.0, 0.0], [3000.0, 0.0, 0.0], [6000.0, 0.0, 0.0]])
+    per_metre = 1.0 / 35.0 - 1.0 / 50.0  # s of delay a metre flown at 0.7 x 50 m/s absorbs
+    np.testing.assert_allclose(waypoint_times(path, 50.0, 5.0, 20.0),
+                               [5.0, 25.0 + 1000.0 * per_metre, 85.0, 145.0])  # made up on leg 1
+    np.testing.assert_allclose(waypoint_times(np.stack([path, path]), 50.0, 0.0, np.array([0.0, 100.0]))[:, -1],
+                               [120.0, 120.0 + 6000.0 * per_metre])  # per path, capped at the whole path flown slow
+    assert max_departure_delay(path, 50.0) == pytest.approx(6000.0 * per_metre)
+    assert np.array_equal(waypoint_times(path, 50.0, 5.0, 0.0), waypoint_times(path, 50.0, 5.0))
 
 
 def test_time_parameterization():

@@ -102,6 +102,28 @@ def test_two_crossing_uavs_are_separated_by_the_repair() -> None:
     assert np.linalg.norm(first.position_at(t) - second.position_at(t), axis=1).min() >= 500.0
 
 
+def test_two_crossing_uavs_that_clear_the_terrain_are_separated_by_a_departure_delay_alone() -> None:
+    climbed = []  # straight over the ground at 300 m, climbing out at 8.5 deg: infeasible by separation only
+    for start, goal in zip(CROSSING.starts, CROSSING.goals, strict=True):
+        path = start + np.array([0.0, 1 / 12, 0.5, 11 / 12, 1.0])[:, None] * (goal - start)
+        path[1:, 2] = 300.0
+        climbed.append(path)
+    small = {"n_particles": 2, "max_iter": 1, "options": OPTIONS, "seed": 0, "initial_paths": climbed}
+    fixed = plan_swarm(CROSSING, **small, repair_budget=0)
+    assert {v.kind for v in fixed.uavs[1].cost.violations} == {"separation"}
+    repaired = plan_swarm(CROSSING, **small, repair_budget=500.0)
+    assert repaired.feasible and repaired.repair is not None
+    assert [step.reason for step in repaired.repair.steps] == ["delay"]  # no optimizer run, no detour
+    assert repaired.repair.evaluations < 10 and sorted(repaired.repair.departure_delays) == [0.0, 20.0]
+    assert all(np.array_equal(a.waypoints, b.waypoints) for a, b in zip(fixed.uavs, repaired.uavs, strict=True))
+    first, second = (TimedPath(uav.waypoints, uav.times) for uav in repaired.uavs)
+    t = np.linspace(0.0, max(first.arrival_time, second.arrival_time), 4001)
+    assert np.linalg.norm(first.position_at(t) - second.position_at(t), axis=1).min() >= 500.0
+    for uav in repaired.uavs:  # flown, never waited: every leg at 0.7 x cruise or faster
+        speeds = np.linalg.norm(np.diff(uav.waypoints, axis=0), axis=1) / np.diff(uav.times)
+        assert speeds.min() >= 0.7 * 50.0 - 1e-9 and speeds.max() <= 50.0 + 1e-9
+
+
 def test_repair_is_deterministic_per_seed_and_changes_nothing_when_the_pass_is_feasible() -> None:
     runs = [plan_swarm(GOAL_ON_THE_ROUTE, seed=seed, n_particles=20, max_iter=40, options=OPTIONS) for seed in (0, 0)]
     assert np.array_equal(runs[0].waypoints, runs[1].waypoints) and runs[0].repair == runs[1].repair

@@ -41,11 +41,28 @@ def leg_lengths(paths: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.linalg.norm(np.diff(paths, axis=-2), axis=-1)
 
 
-def waypoint_times(paths: NDArray[np.float64], speed: float, start_time: float = 0.0) -> NDArray[np.float64]:
-    """Passing time (s) of every point of paths (..., P, 3) at constant ``speed``; shape (..., P)."""
+DELAY_SPEED = 0.7  # x speed: a departure delay is flown at this fraction of the speed (the world's UAV: 22-60 m/s)
+_SLOWDOWN = 1.0 / DELAY_SPEED - 1.0  # s of delay per s flown at the speed: what flying slow absorbs
+
+
+def waypoint_times(paths: NDArray[np.float64], speed: float, start_time: float = 0.0,
+                   departure_delay: ArrayLike = 0.0) -> NDArray[np.float64]:
+    """Passing time (s) of every point of paths (..., P, 3) at constant ``speed``; shape (..., P).
+
+    A ``departure_delay`` d (s; scalar or per path (...,)) is flown, not waited (a fixed wing cannot
+    stop): from the start at DELAY_SPEED x ``speed`` until d is made up, then at ``speed``; a point at
+    arc length s is passed min(d, s (1 / (DELAY_SPEED v) - 1 / v)) later, the speed changing at
+    waypoints only (the leg where d is made up is flown between the two speeds).
+    """
     lengths = leg_lengths(paths)
     travelled = np.concatenate([np.zeros((*lengths.shape[:-1], 1)), np.cumsum(lengths, axis=-1)], axis=-1)
-    return start_time + travelled / speed
+    absorbed = np.minimum(np.asarray(departure_delay, dtype=float)[..., None], travelled * _SLOWDOWN / speed)
+    return start_time + travelled / speed + absorbed
+
+
+def max_departure_delay(paths: NDArray[np.float64], speed: float) -> NDArray[np.float64]:
+    """The longest departure delay (s) of paths (..., P, 3) flown at ``speed`` (:func:`waypoint_times`); (...,)."""
+    return leg_lengths(paths).sum(axis=-1) * _SLOWDOWN / speed
 
 
 class TimedPath:
@@ -75,12 +92,13 @@ class TimedPath:
 
     @classmethod
     def from_waypoints(cls, waypoints: ArrayLike, speed: float, start_time: float = 0.0,
-                       blend_time: float = 0.0) -> TimedPath:
-        """Time-parameterize a path (P, 3) flown at the constant ``speed`` (m/s) from ``start_time``."""
+                       blend_time: float = 0.0, departure_delay: float = 0.0) -> TimedPath:
+        """Time-parameterize a path (P, 3) flown at the constant ``speed`` (m/s) from ``start_time``, after
+        a ``departure_delay`` (s) flown as :func:`waypoint_times` says."""
         if not (np.isfinite(speed) and speed > 0):
             raise ValueError(f"speed: must be > 0, got {speed}")
         waypoints = np.asarray(waypoints, dtype=float)
-        return cls(waypoints, waypoint_times(waypoints, speed, start_time), blend_time)
+        return cls(waypoints, waypoint_times(waypoints, speed, start_time, departure_delay), blend_time)
 
     # ---- the planned motion
     def coordinates_at(self, times: ArrayLike) -> tuple[NDArray[np.float64], ...]:

@@ -103,7 +103,7 @@ def diagnose(path: ArrayLike, context: MissionContext, other_ids: ArrayLike | No
     paths = np.asarray(path, dtype=float)[None]
     count = context.cost.samples_per_leg
     samples = sample_legs(paths, count)
-    times = sample_times(paths, count, context.cruise_speed, context.start_time)
+    times = sample_times(paths, count, context.cruise_speed, context.start_time, context.departure_delay)
     safety = context.safety
     depth = terrain_shortfall(context.terrain.clearance(samples), takeoff_zone(paths, samples, safety), safety)[0]
     found = [Violation("terrain", int(leg), float(depth[leg].max())) for leg in np.flatnonzero((depth > 0).any(axis=1))]

@@ -43,6 +43,7 @@ class MissionContext:
     others: tuple[TimedPath, ...] = field(default=())  # higher-priority UAVs (moving obstacles)
     other_ids: tuple[int, ...] = field(default=())  # their UAV ids, for the diagnosis (-1: unknown)
     dynamic_truth: bool = False  # judge the dynamic obstacles' true motion instead of the prediction
+    departure_delay: float = 0.0  # s, their first leg flown this much slower (timing.py; the repair's lever)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, *, dynamic_obstacles: DynamicObstacles | None = None,
@@ -65,7 +66,8 @@ class MissionContext:
 
     def timed(self, waypoints: ArrayLike) -> TimedPath:
         """Time-parameterize one path (P, 3) as this context flies it."""
-        return TimedPath.from_waypoints(waypoints, self.cruise_speed, self.start_time)
+        return TimedPath.from_waypoints(waypoints, self.cruise_speed, self.start_time,
+                                        departure_delay=self.departure_delay)
 
 
 @dataclass(frozen=True)
@@ -142,7 +144,7 @@ def evaluate_paths(paths: ArrayLike, context: MissionContext) -> CostBreakdown:
     paths = np.asarray(paths, dtype=float)
     samples_per_leg = context.cost.samples_per_leg
     samples = sample_legs(paths, samples_per_leg)
-    times = sample_times(paths, samples_per_leg, context.cruise_speed, context.start_time)
+    times = sample_times(paths, samples_per_leg, context.cruise_speed, context.start_time, context.departure_delay)
 
     f_le, length = flight_length_cost(paths, context.cost.length_unit)
     terrain = terrain_cost(paths, samples, context.terrain, context.safety, context.cost)

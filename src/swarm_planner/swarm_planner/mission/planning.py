@@ -326,26 +326,28 @@ def _repair(uavs: list[UavPlan], context: MissionContext, fixed: list[TimedPath]
     ids = [uav.uav_id for uav in uavs]
     spent: dict[int, tuple[int, int]] = {}  # per UAV index: the repair runs' iterations and evaluations
 
-    timed: dict[int, tuple[NDArray[np.float64], TimedPath]] = {}  # by id(path): each path timed once
+    timed: dict[tuple[int, float], tuple[NDArray[np.float64], TimedPath]] = {}  # by (id(path), delay): timed once
 
-    def timed_path(path: NDArray[np.float64]) -> TimedPath:
-        known = timed.get(id(path))
+    def timed_path(path: NDArray[np.float64], delay: float) -> TimedPath:
+        known = timed.get((id(path), delay))
         if known is None or known[0] is not path:
-            known = timed[id(path)] = (path, context.timed(path))
+            known = timed[(id(path), delay)] = (path, replace(context, departure_delay=delay).timed(path))
         return known[1]
 
-    def judged(index: int, paths: Sequence[NDArray[np.float64]]) -> MissionContext:
-        rest = [timed_path(path) for k, path in enumerate(paths) if k != index]
-        return context.with_others(fixed + rest, fixed_ids + [uav for k, uav in enumerate(ids) if k != index])
+    def judged(index: int, paths: Sequence[NDArray[np.float64]], delays: Sequence[float]) -> MissionContext:
+        rest = [timed_path(path, delays[k]) for k, path in enumerate(paths) if k != index]
+        around = context.with_others(fixed + rest, fixed_ids + [uav for k, uav in enumerate(ids) if k != index])
+        return replace(around, departure_delay=delays[index])
 
-    def judge(index: int, paths: Sequence[NDArray[np.float64]]) -> PathCost:
-        around = judged(index, paths)
+    def judge(index: int, paths: Sequence[NDArray[np.float64]], delays: Sequence[float]) -> PathCost:
+        around = judged(index, paths, delays)
         cost = evaluate_paths(paths[index][None], around).path(0)
         return cost if cost.feasible else replace(cost, violations=diagnose(paths[index], around,
                                                                              around.other_ids))
 
-    def replan(index: int, paths: Sequence[NDArray[np.float64]], attempt: int) -> tuple[NDArray[np.float64], int]:
-        coder, around = settings.coders[index], judged(index, paths)
+    def replan(index: int, paths: Sequence[NDArray[np.float64]], delays: Sequence[float],
+               attempt: int) -> tuple[NDArray[np.float64], int]:
+        coder, around = settings.coders[index], judged(index, paths, delays)
         tracker = _Tracker(coder, around, graded=True)
         seeds = coder.encode(np.stack([coder.through(paths[index]),
                                        terrain_seed(coder.start, coder.goal, coder.n_waypoints, around)]))
@@ -360,11 +362,12 @@ def _repair(uavs: list[UavPlan], context: MissionContext, fixed: list[TimedPath]
 
     start = time.perf_counter()
     paths, costs, report = repair([uav.waypoints for uav in uavs], ids, judge, replan,
-                                  lambda cost: float(graded_score(cost, context)), budget)
+                                  lambda cost: float(graded_score(cost, context)), budget, context.cruise_speed)
     share = (time.perf_counter() - start) / max(len(uavs), 1)
     repaired = []
     for index, uav in enumerate(uavs):  # the history stays the priority pass's: the optimizer's convergence
         nit, nfev = spent.get(index, (0, 0))
-        repaired.append(UavPlan(uav.uav_id, paths[index], context.timed(paths[index]).times, costs[index],
+        flown = replace(context, departure_delay=report.departure_delays[index]).timed(paths[index])
+        repaired.append(UavPlan(uav.uav_id, paths[index], flown.times, costs[index],
                                 uav.history, uav.nit + nit, uav.nfev + nfev, uav.wall_time + share))
     return repaired, report

@@ -2,8 +2,9 @@
 
 A path is a polyline of P = K + 2 points (start, K free waypoints, goal) flown at the nominal
 ``cruise_speed`` v from ``start_time`` t0: a point at arc length s along the path is passed at
-t = t0 + s / v. Before t0 a UAV is at its start, after arrival it stays at its goal (that is where
-another UAV must not pass). Every leg is sampled at ``samples_per_leg`` points evenly spaced
+t = t0 + s / v (a departure delay d, the repair's lever, is flown at 0.7 v from the start until it
+is made up: world_sim.timed_path.waypoint_times). Before t0 a UAV is at its start, after arrival it stays at its
+goal (that is where another UAV must not pass). Every leg is sampled at ``samples_per_leg`` points evenly spaced
 from its first to its last point (both included, so junction points appear in two legs); the
 samples carry their passing times. These samples are what the clearance and separation checks of
 the cost model look at; another UAV's position at a sample's time is interpolated exactly on its
@@ -32,9 +33,9 @@ def sample_legs(paths: NDArray[np.float64], samples_per_leg: int) -> NDArray[np.
 
 
 def sample_times(paths: NDArray[np.float64], samples_per_leg: int, speed: float,
-                 start_time: float = 0.0) -> NDArray[np.float64]:
+                 start_time: float = 0.0, departure_delay: float = 0.0) -> NDArray[np.float64]:
     """Passing time (s) of the points of sample_legs; shape (..., P - 1, samples_per_leg)."""
-    times = waypoint_times(paths, speed, start_time)
+    times = waypoint_times(paths, speed, start_time, departure_delay)
     fractions = np.linspace(0.0, 1.0, samples_per_leg)
     return times[..., :-1, None] + fractions * (times[..., 1:, None] - times[..., :-1, None])
 
