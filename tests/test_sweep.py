@@ -13,7 +13,18 @@ import numpy as np
 import pytest
 from conftest import REPO
 
-from swarm_analysis.sweep import PLAN_LINE, RunJob, parse_args, run_one, run_settings, summarise
+from swarm_analysis.sweep import (
+    PLAN_LINE,
+    RunJob,
+    domain_ids,
+    main,
+    parse_args,
+    run_one,
+    run_settings,
+    shard_from_environment,
+    summarise,
+    sweep_jobs,
+)
 
 
 @pytest.mark.parametrize("extra", [
@@ -22,6 +33,8 @@ from swarm_analysis.sweep import PLAN_LINE, RunJob, parse_args, run_one, run_set
     ["--seeds", "0"],
     ["--jobs", "30", "--domain-base", "90"],
     ["--scenario", "config/no-such-file.yaml"],
+    ["--shard", "2/2"],
+    ["--shard", "one/2"],
 ])
 def test_bad_arguments_exit_2_with_a_message(tmp_path, extra):
     command = [sys.executable, "-m", "swarm_analysis.sweep", "--scenario", "config/scenario1.yaml", "--seeds", "2",
@@ -47,6 +60,77 @@ def test_statistics_and_rank_sum_against_fovppso():
     assert p["min_uav_separation_m"] < 1e-3 and 0.0 < p["success"] < 0.05
     assert stats["pso"]["metrics"]["formation_rms_error_m"] == {"n": 0}
     assert "ranksum_p_vs_fovppso" not in stats["fovppso"]
+    assert stats["pso"]["success"]["count"] == 5 and stats["pso"]["success"]["trials"] == 10
+    assert 0.2 < stats["pso"]["success"]["interval"][0] < 0.5 < stats["pso"]["success"]["interval"][1] < 0.8
+    assert stats["pso"]["a12_fovppso_vs"]["min_uav_separation_m"] == 1.0  # every FO-VPPSO run further apart
+    holm = stats["pso"]["holm_p_vs_fovppso"]  # the table's tests: separation, collisions, success
+    assert holm["min_uav_separation_m"] == pytest.approx(min(1.0, 3 * p["min_uav_separation_m"]))
+    assert all(holm[m] >= p[m] for m in holm if p[m] is not None)
+    low, high = stats["fovppso"]["metrics"]["min_uav_separation_m"]["median_interval"]
+    assert 1000.0 <= low <= 1004.5 <= high <= 1009.0
+
+
+def fake_finished_run(out: Path, job: RunJob, args, separation: float) -> None:
+    """A run folder as a finished run leaves it (summary.json, planner log, run.json), for --resume to read."""
+    folder = out / "runs" / job.name
+    (folder / "logs").mkdir(parents=True)
+    (folder / "summary.json").write_text(json.dumps({
+        "all_goals_reached": True, "collided": {}, "stop_reason": "all UAVs arrived",
+        "min_uav_separation_m": separation,
+        "safety": {"separation": {"breaches": int(separation < 500.0)}, "filter": {"fallbacks": 0}}}))
+    (folder / "logs" / "planner.log").write_text(f"[planner]: plan 0 (initial, {job.algorithm}, UAVs [0]): f, "
+                                                 f"{1 + job.seed} s wall, x\n")
+    (folder / "run.json").write_text(json.dumps({"settings": run_settings(job, args), "domain_id": 80,
+                                                 "exit_code": 0}))
+
+
+def test_shards_merge_into_the_same_report_as_the_unsharded_sweep(tmp_path):
+    base = ["--scenario", "config/scenario1.yaml", "--algorithms", "pso,fovppso", "--seeds", "5", "--resume"]
+    shares = {"whole": [], "share0": ["--shard", "0/2"], "share1": ["--shard", "1/2"]}
+    jobs = {}
+    for name, shard in shares.items():
+        args = parse_args([*base, *shard, "--out", str(tmp_path / name)])
+        jobs[name] = sweep_jobs(args)
+        for job in jobs[name]:  # the same runs' results wherever they were flown
+            fake_finished_run(tmp_path / name, job, args, 480.0 + 9 * job.seed + 30 * (job.algorithm == "pso"))
+        assert main([*base, *shard, "--out", str(tmp_path / name)]) == 0
+    assert sorted(jobs["share0"] + jobs["share1"], key=jobs["whole"].index) == jobs["whole"]
+    assert not set(jobs["share0"]) & set(jobs["share1"])
+    merged = tmp_path / "merged"
+    assert main(["--merge", str(tmp_path / "share1"), str(tmp_path / "share0"), "--out", str(merged)]) == 0
+    whole, joined = (json.loads((folder / "sweep.json").read_text()) for folder in (tmp_path / "whole", merged))
+    assert joined["statistics"] == whole["statistics"]
+    assert [{k: v for k, v in r.items() if k != "folder"} for r in joined["runs"]] == \
+        [{k: v for k, v in r.items() if k != "folder"} for r in whole["runs"]]
+    assert (merged / "sweep.md").read_text() == (tmp_path / "whole" / "sweep.md").read_text()
+    assert (merged / "box_min_uav_separation_m.png").is_file()
+    assert whole["statistics"]["fovppso"]["runs_below_a_limit"]["count"] == 3  # seeds 0-2 below 500 m
+
+    refused = tmp_path / "refused"
+    assert main(["--merge", str(tmp_path / "share0"), "--out", str(refused)]) == 2  # share 1 missing
+    assert main(["--merge", str(tmp_path / "share0"), str(tmp_path / "share0"), "--out", str(refused)]) == 2
+    other = json.loads((tmp_path / "share1" / "sweep.json").read_text())
+    other["code"]["head"] = "0" * 40
+    (tmp_path / "share1" / "sweep.json").write_text(json.dumps(other))
+    assert main(["--merge", str(tmp_path / "share0"), str(tmp_path / "share1"), "--out", str(refused)]) == 2
+    other["code"] = whole["code"]
+    other["settings"]["launcher"].append("--allow-infeasible")
+    (tmp_path / "share1" / "sweep.json").write_text(json.dumps(other))
+    assert main(["--merge", str(tmp_path / "share0"), str(tmp_path / "share1"), "--out", str(refused)]) == 2
+    assert not refused.exists()
+
+
+def test_shares_come_from_slurm_or_kubernetes_and_get_their_own_domain_ids():
+    assert shard_from_environment({"SLURM_ARRAY_TASK_ID": "3", "SLURM_ARRAY_TASK_MIN": "1",
+                                   "SLURM_ARRAY_TASK_COUNT": "4"}) == (2, 4)
+    assert shard_from_environment({"JOB_COMPLETION_INDEX": "0", "SWARM_SHARD_COUNT": "3"}) == (0, 3)
+    for env in ({}, {"JOB_COMPLETION_INDEX": "0"}, {"SLURM_ARRAY_TASK_ID": "4", "SLURM_ARRAY_TASK_COUNT": "4"}):
+        with pytest.raises(ValueError):
+            shard_from_environment(env)
+    base = ["--scenario", "config/scenario1.yaml", "--seeds", "1", "--out", "x", "--jobs", "2"]
+    assert domain_ids(parse_args(base)) == [80, 81]
+    assert domain_ids(parse_args([*base, "--shard", "3/4"])) == [86, 87]
+    assert domain_ids(parse_args([*base, "--shard", "11/12"])) == [80 + 22 % 22, 81]  # wrapped into 80..101
 
 
 def test_resume_reads_back_only_a_run_finished_with_the_same_settings(tmp_path):
