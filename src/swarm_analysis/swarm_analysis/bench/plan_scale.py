@@ -6,9 +6,10 @@ Each case ``pattern:N:size_km:seed`` is generated (swarm_analysis.scenario_gener
 witness) and planned once per repair budget with FO-VPPSO at the default planning budget
 (mission.DEFAULT_*: 3 waypoints, 40 particles x 150 iterations, 1 attempt) and the planner node's
 FO-VPPSO options and 100 m safety margin. Printed and written: feasible UAVs, plan wall and CPU
-time, per-UAV time, the repair's evaluations, the infeasible UAVs' first violation, and a
-machine-speed calibration (a bare numpy PSO loop, bench.throughput.floor_pso, best of 3) taken
-before and after every case, so figures of one sitting compare.
+time, per-UAV time, the repair's evaluations, runs (delay, own, yield) and departure delays, the
+infeasible UAVs' first violation, and a machine-speed calibration (a bare numpy PSO loop,
+bench.throughput.floor_pso, best of 3) taken before and after every case, so figures of one
+sitting compare.
 """
 
 from __future__ import annotations
@@ -122,6 +123,11 @@ def run_case(pattern: str, uavs: int, size: float, seed: int, budget: float, len
             "wall_per_uav_s": plan.wall_time / uavs,
             "priority_evaluations": sum(uav.nfev for uav in plan.uavs) - repaired, "repair_evaluations": repaired,
             "infeasible_before_repair": len(plan.repair.infeasible_before) if plan.repair else len(infeasible),
+            "departure_delays_s": {str(uav.uav_id): delay for uav, delay in
+                                   zip(plan.uavs, plan.repair.departure_delays, strict=True) if delay}
+            if plan.repair else {},
+            "repair_runs": {reason: sum(step.reason == reason for step in plan.repair.steps)
+                            for reason in ("delay", "own", "yield")} if plan.repair else {},
             "first_violations": {str(uav.uav_id): uav.cost.violations[0].describe() for uav in infeasible
                                  if uav.cost.violations},
             "evaluation_ms": evaluation_profile(scenario),
