@@ -5,6 +5,7 @@ clean shutdown, and a bag that decodes with every expected topic."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -91,6 +92,9 @@ def test_scenario1_fovppso_fixed_wing_recorded(tmp_path):
     assert {p.name for p in report_dir.glob("*.png")} >= {"paths_3d.png", "formation_error.png",
                                                          "relative_formation_error.png", "separation.png",
                                                          "convergence.png"}
+    page = (report_dir / "report.html").read_text()
+    assert page.count('<img alt="') >= 7 and page.count("data:image/png;base64,") == page.count("<img")
+    assert not re.search(r"https?://", page) and "goal reached" in page  # the events, from the bag
     for metric in ("neighbour_relative_rms_m", "leader_relative_rms_m"):  # the bag's statuses = the live ones
         assert report[metric] == pytest.approx(summary[metric], rel=0.05), metric
 

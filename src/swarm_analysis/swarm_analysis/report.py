@@ -4,7 +4,8 @@ The bag holds the scenario text (/world/scenario), the UAV states, formation sta
 planner progress; the metrics are swarm_bringup.run_metrics' (the same as the live summary) and the
 figures: flown vs planned paths over the terrain, formation error vs time, the leader- and
 neighbour-relative formation errors vs time (with the run's formation config), minimum separation
-vs time, planner convergence and the fractional order beta.
+vs time, planner convergence and the fractional order beta; and ``report.html``, one self-contained
+page of it all with the events of /world/events (swarm_analysis.report_html).
 """
 
 from __future__ import annotations
@@ -35,6 +36,11 @@ class BagContents:
     plans: list[dict] = field(default_factory=list)  # plan_id, algorithm, paths [(P, 3)], stamp
     progress: list[dict] = field(default_factory=list)  # plan_id, uav_id, iteration, best_fitness, beta, ...
     formation: dict[int, list[tuple[float, float]]] = field(default_factory=dict)
+    events: list[dict] = field(default_factory=list)  # /world/events: time_s, kind (a name), uav_id, ...
+
+
+EVENT_KINDS = ("terrain", "obstacle", "moving obstacle", "separation", "goal reached", "plan infeasible",
+               "plan refused", "geofence")  # swarm_msgs/SwarmEvent KIND_* by value
 
 
 def _seconds(stamp) -> float:
@@ -77,7 +83,7 @@ def read_bag(bag: Path) -> BagContents:
         builder = TraceBuilder([int(i) for i in scenario.uav_ids])
         contents = BagContents(scenario, RunTrace(np.zeros(0), np.zeros((0, 0, 3)), np.zeros((0, 0))), counts)
         wanted = [c for c in reader.connections if c.topic.endswith(("/state", "/formation_status"))
-                  or c.topic in ("/swarm/plan", "/swarm/planner_progress")]
+                  or c.topic in ("/swarm/plan", "/swarm/planner_progress", "/world/events")]
         for connection, _, raw in reader.messages(connections=wanted):
             msg = reader.deserialize(raw, connection.msgtype)
             topic = connection.topic
@@ -91,6 +97,13 @@ def read_bag(bag: Path) -> BagContents:
                 builder.add_formation(t, msg.formation_error, msg.uav_id,
                                       None if deviation is None else (deviation.x, deviation.y, deviation.z))
                 contents.formation.setdefault(msg.uav_id, []).append((t, msg.formation_error))
+            elif topic == "/world/events":
+                kind = int(msg.kind)
+                contents.events.append({
+                    "time_s": _seconds(msg.header.stamp), "kind": EVENT_KINDS[kind] if kind < len(EVENT_KINDS)
+                    else str(kind), "uav_id": int(msg.uav_id), "other_id": int(msg.other_id),
+                    "distance": float(msg.distance), "threshold": float(msg.threshold),
+                    "constraint": str(getattr(msg, "constraint", "")), "leg": int(getattr(msg, "leg", -1))})
             elif topic == "/swarm/plan":
                 builder.add_plan(msg.plan_id)
                 contents.plans.append({
@@ -108,10 +121,11 @@ def read_bag(bag: Path) -> BagContents:
 
 
 def make_report(bag: Path, out: Path | None = None, formation: Path | None = None) -> Path:
-    """Write summary.json and the figures of a bag into ``out`` (default: <bag>/../report); with the
-    run's ``formation`` config (default: <bag>/../formation.yaml, which ``run`` writes, if there)
-    also the neighbour- and leader-relative formation metrics."""
+    """Write summary.json, the figures and report.html of a bag into ``out`` (default: <bag>/../report);
+    with the run's ``formation`` config (default: <bag>/../formation.yaml, which ``run`` writes, if
+    there) also the neighbour- and leader-relative formation metrics."""
     from swarm_analysis.report_figures import write_report_figures
+    from swarm_analysis.report_html import html_report
 
     out = Path(out) if out is not None else Path(bag).parent / "report"
     out.mkdir(parents=True, exist_ok=True)
@@ -123,8 +137,10 @@ def make_report(bag: Path, out: Path | None = None, formation: Path | None = Non
     summary["topic_counts"] = contents.topic_counts
     summary["plans"] = plan_diagnosis(contents.plans)
     summary["bag"] = str(Path(bag).resolve())
+    summary.setdefault("scenario", contents.scenario.name)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     write_report_figures(contents, out, graph)
+    (out / "report.html").write_text(html_report(summary, out, contents.events, None))
     return out
 
 

@@ -1,5 +1,6 @@
 """Figures of a recorded run (used by swarm_analysis.report): flown vs planned paths over the
-terrain, formation error vs time, minimum separation vs time, planner convergence and beta."""
+terrain (3-D and top-down), formation error vs time, minimum separation and terrain clearance vs
+time, planner convergence and beta."""
 
 from __future__ import annotations
 
@@ -7,7 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
-from swarm_analysis.figures import plot_convergence, plot_paths_3d, plot_series, plot_time_series, save_figure
+from swarm_analysis.figures import (
+    plot_convergence,
+    plot_obstacles,
+    plot_paths_3d,
+    plot_series,
+    plot_time_series,
+    save_figure,
+)
 from swarm_bringup.run_metrics import relative_errors
 from world_sim import safety
 
@@ -31,8 +39,8 @@ def relative_series(trace, ids: list[int], edges: list[tuple[int, int]], leader:
 
 def write_report_figures(contents, out: Path, graph: tuple[list[tuple[int, int]], int | None] | None = None
                          ) -> list[Path]:
-    """paths_3d, formation_error, relative_formation_error (with ``graph`` = (edges, leader)),
-    separation, convergence and beta PNGs of a decoded bag."""
+    """paths_3d, paths_top, formation_error, relative_formation_error (with ``graph`` = (edges, leader)),
+    separation, terrain_clearance, convergence and beta PNGs of a decoded bag."""
     scenario, trace = contents.scenario, contents.trace
     ids = [int(i) for i in scenario.uav_ids]
     written = []
@@ -47,6 +55,10 @@ def write_report_figures(contents, out: Path, graph: tuple[list[tuple[int, int]]
     written.append(save_figure(plot_paths_3d(scenario.terrain, scenario.flying_range, paths,
                                              static_obstacles=scenario.static_obstacles, dynamic_tracks=tracks,
                                              title=f"{scenario.name}: flown vs planned"), out / "paths_3d.png"))
+    written.append(save_figure(plot_obstacles(scenario.flying_range, scenario.static_obstacles, tracks,
+                                              scenario.dynamic_obstacles.radii.max(initial=0.0), paths=paths,
+                                              terrain=scenario.terrain, title=f"{scenario.name}: top view"),
+                               out / "paths_top.png"))
     formation = {f"UAV {i}": tuple(np.array(contents.formation[i]).T) for i in sorted(contents.formation)}
     written.append(save_figure(plot_time_series(formation, ylabel="formation error (m)",
                                                 title="formation error |x_m - ref_m(t)|"),
@@ -61,6 +73,14 @@ def write_report_figures(contents, out: Path, graph: tuple[list[tuple[int, int]]
                                                     ylabel="separation (m)", title="minimum inter-UAV separation",
                                                     threshold=scenario.safety.uav, threshold_label="d_safe"),
                                    out / "separation.png"))
+    if len(trace.times):
+        lowest = np.where(safety.near_endpoints(scenario, trace.positions), np.inf,
+                          safety.terrain_clearance(scenario, trace.positions)).min(axis=1)
+        written.append(save_figure(plot_time_series({"min over UAVs (outside take-off/landing zones)":
+                                                     (trace.times, lowest)},
+                                                    ylabel="terrain clearance (m)", title="minimum terrain clearance",
+                                                    threshold=scenario.safety.terrain, threshold_label="limit"),
+                                   out / "terrain_clearance.png"))
     histories: dict[str, dict[str, list[float]]] = {}
     for row in contents.progress:
         if row["plan_id"] == 0:
