@@ -65,6 +65,45 @@ def plan_diagnosis(plans: list[dict]) -> list[dict[str, Any]]:
             for plan in plans]
 
 
+def _add_formation_status(contents: BagContents, builder: TraceBuilder, msg: Any) -> None:
+    t = _seconds(msg.header.stamp)
+    deviation = getattr(msg, "plan_deviation", None)  # bags recorded before it existed lack it
+    if np.isfinite(msg.formation_error):  # as the live monitor: NaN before the UAV has a slot
+        builder.add_formation(t, msg.formation_error, msg.uav_id,
+                              None if deviation is None else (deviation.x, deviation.y, deviation.z))
+        contents.formation.setdefault(msg.uav_id, []).append((t, msg.formation_error))
+    if getattr(msg, "safety_active", False):  # bags recorded before the safety filter lack it
+        builder.add_safety(msg.uav_id, msg.safety_commands, msg.safety_changes, msg.safety_fallbacks,
+                           msg.safety_max_deviation, msg.safety_last_fallback)
+
+
+def _add_message(contents: BagContents, builder: TraceBuilder, topic: str, msg: Any) -> None:
+    """One decoded message of a swarm topic into the trace and the contents."""
+    if topic.endswith("/state"):
+        p = msg.position
+        builder.add_state(_seconds(msg.header.stamp), msg.uav_id, (p.x, p.y, p.z), msg.mode)
+    elif topic.endswith("/formation_status"):
+        _add_formation_status(contents, builder, msg)
+    elif topic == "/world/events":
+        kind = int(msg.kind)
+        contents.events.append({
+            "time_s": _seconds(msg.header.stamp), "kind": EVENT_KINDS[kind] if kind < len(EVENT_KINDS) else str(kind),
+            "uav_id": int(msg.uav_id), "other_id": int(msg.other_id), "distance": float(msg.distance),
+            "threshold": float(msg.threshold), "constraint": str(getattr(msg, "constraint", "")),
+            "leg": int(getattr(msg, "leg", -1))})
+    elif topic == "/swarm/plan":
+        builder.add_plan(msg.plan_id)
+        contents.plans.append({
+            "plan_id": msg.plan_id, "algorithm": msg.algorithm, "uav_ids": list(msg.uav_ids),
+            "paths": [np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z] for q in path.poses])
+                      for path in msg.paths],
+            "costs": [plan_cost(cost) for cost in msg.costs]})
+    else:
+        contents.progress.append({"plan_id": msg.plan_id, "uav_id": msg.uav_id, "iteration": msg.iteration,
+                                  "best_fitness": msg.best_fitness, "beta": msg.fractional_order,
+                                  "length": msg.length, "terrain": msg.terrain, "collision": msg.collision})
+
+
 def read_bag(bag: Path) -> BagContents:
     """Decode the swarm topics of a bag (types from the bag's own message definitions)."""
     from swarm_bringup.recorder_node import swarm_typestore
@@ -85,37 +124,7 @@ def read_bag(bag: Path) -> BagContents:
         wanted = [c for c in reader.connections if c.topic.endswith(("/state", "/formation_status"))
                   or c.topic in ("/swarm/plan", "/swarm/planner_progress", "/world/events")]
         for connection, _, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, connection.msgtype)
-            topic = connection.topic
-            if topic.endswith("/state"):
-                t = _seconds(msg.header.stamp)
-                p = msg.position
-                builder.add_state(t, msg.uav_id, (p.x, p.y, p.z), msg.mode)
-            elif topic.endswith("/formation_status"):
-                t = _seconds(msg.header.stamp)
-                deviation = getattr(msg, "plan_deviation", None)  # bags recorded before it existed lack it
-                builder.add_formation(t, msg.formation_error, msg.uav_id,
-                                      None if deviation is None else (deviation.x, deviation.y, deviation.z))
-                contents.formation.setdefault(msg.uav_id, []).append((t, msg.formation_error))
-            elif topic == "/world/events":
-                kind = int(msg.kind)
-                contents.events.append({
-                    "time_s": _seconds(msg.header.stamp), "kind": EVENT_KINDS[kind] if kind < len(EVENT_KINDS)
-                    else str(kind), "uav_id": int(msg.uav_id), "other_id": int(msg.other_id),
-                    "distance": float(msg.distance), "threshold": float(msg.threshold),
-                    "constraint": str(getattr(msg, "constraint", "")), "leg": int(getattr(msg, "leg", -1))})
-            elif topic == "/swarm/plan":
-                builder.add_plan(msg.plan_id)
-                contents.plans.append({
-                    "plan_id": msg.plan_id, "algorithm": msg.algorithm, "uav_ids": list(msg.uav_ids),
-                    "paths": [np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z]
-                                        for q in path.poses]) for path in msg.paths],
-                    "costs": [plan_cost(cost) for cost in msg.costs]})
-            else:
-                contents.progress.append({"plan_id": msg.plan_id, "uav_id": msg.uav_id, "iteration": msg.iteration,
-                                          "best_fitness": msg.best_fitness, "beta": msg.fractional_order,
-                                          "length": msg.length, "terrain": msg.terrain,
-                                          "collision": msg.collision})
+            _add_message(contents, builder, connection.topic, reader.deserialize(raw, connection.msgtype))
     contents.trace = builder.build()
     return contents
 
