@@ -194,7 +194,8 @@ def test_the_launch_file_starts_what_the_launcher_spawns(monkeypatch, tmp_path, 
         assert node.additional_env == {k: process.env[k] for k in node.additional_env}
     launched_monitor = normalized_node(monitor_node, modules)
     assert launched_monitor["module"] == "swarm_bringup.run_monitor" and launched_monitor["node"] == "swarm_monitor"
-    assert _relocated(launched_monitor["parameters"], tmp_path) == _relocated(monitor_parameters, tmp_path)
+    in_process = {k: v for k, v in monitor_parameters.items() if k != "status_live"}  # run's own: a live line
+    assert _relocated(launched_monitor["parameters"], tmp_path) == _relocated(in_process, tmp_path)
     grouped = [p for p in processes if "--group" in p.command]
     assert all(normalized_argv(p.command)["node"] is None for p in grouped)  # no __node remap of a group
     ids = sorted(int(i) for p in processes for i in _uav_ids(p.command))

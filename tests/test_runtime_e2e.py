@@ -70,7 +70,10 @@ def test_skeleton_straight_planner_double_integrator_through_a_discovery_server(
 
 def test_scenario1_fovppso_fixed_wing_recorded(tmp_path):
     """Paper scenario 1 with FO-VPPSO and the fixed-wing model, recorded; the bag decodes."""
+    from rosbags.highlevel import AnyReader
+
     from swarm_analysis.report import make_report, read_bag
+    from swarm_bringup.recorder_node import swarm_typestore
 
     record = tmp_path / "rec"
     code, summary, output = swarm_run(tmp_path, "config/scenario1.yaml", "--rtf", "20", "--record", str(record))
@@ -82,6 +85,13 @@ def test_scenario1_fovppso_fixed_wing_recorded(tmp_path):
                   "/world/markers_static"] + [f"/uav{i}/{kind}" for i in range(9)
                                               for kind in ("state", "odom", "path", "cmd_accel", "formation_status")]:
         assert counts.get(topic, 0) > 0, topic
+    assert counts.get("/diagnostics", 0) > 0.5 * summary["sim_time_s"]  # the world's health every simulated second
+    with AnyReader([record / "bag"], default_typestore=swarm_typestore()) as reader:
+        last = [reader.deserialize(raw, c.msgtype) for c, _, raw in
+                reader.messages(connections=[c for c in reader.connections if c.topic == "/diagnostics"])][-1]
+    health = {status.name: status for status in last.status}
+    assert set(health) == {f"world_sim: uav{i}" for i in range(9)} | {"world_sim"}
+    assert health["world_sim"].level == 0 and "arrived" in health["world_sim"].message  # OK: no breach, no collision
     sim_time = summary["sim_time_s"]
     assert counts["/uav0/state"] > 0.5 * sim_time / 0.4  # one state per world tick (0.4 s at 20x), most recorded
     assert counts["/swarm/planner_progress"] >= 9 * 30  # 150 iterations / stride 5 per UAV

@@ -5,7 +5,7 @@ from __future__ import annotations
 from swarm_node.parameters import Parameter, table
 
 # every swarm topic but the per-instant batches that duplicate the per-UAV ones (/swarm/states, formation_status)
-TOPIC_PATTERN = r"^(/clock|/swarm/(?!(states|formation_status)$).*|/world/.*|/uav\d+/.*)$"
+TOPIC_PATTERN = r"^(/clock|/diagnostics|/swarm/(?!(states|formation_status)$).*|/world/.*|/uav\d+/.*)$"
 
 RECORDER_PARAMETERS = table((
     Parameter("output", "", "Bag folder to create (must not exist)", read_only=True),
@@ -38,4 +38,8 @@ MONITOR_PARAMETERS = table((
               read_only=True),
     Parameter("summary", "summary.json", "Where to write the run's summary.json", read_only=True),
     Parameter("context", "{}", "The run's settings recorded in summary.json (JSON object)", read_only=True),
+    Parameter("status_period", 30.0, "Simulated seconds between plain status lines on stdout (0: none)",
+              minimum=0.0, read_only=True),
+    Parameter("status_live", False, "One live status line on the terminal instead of plain lines (swarm run sets "
+                                    "it when its output is a terminal)", read_only=True),
 ))

@@ -212,7 +212,9 @@ def fly(description: RunDescription, env: dict[str, str],
     try:
         for spec in description.processes:
             processes.start(spec)
-        outcome = monitor_run(description.monitor.parameters, processes, interrupted=interrupted)
+        live = sys.stdout.isatty() and description.monitor.parameters["status_period"] > 0  # else plain lines
+        outcome = monitor_run({**description.monitor.parameters, "status_live": live}, processes,
+                              interrupted=interrupted)
     finally:
         codes: dict[str, int | None] = dict(processes.stop(description.stop_groups()))
         if server is not None:

@@ -228,7 +228,9 @@ def describe_run(scenario: Scenario, scenario_path: Path, args: argparse.Namespa
         parameters={"scenario": scenario_file, "formation_config": str(formation), "timeout": float(timeout),
                     "real_time_factor": float(rtf), "startup_timeout": float(args.startup_timeout),
                     "batched_status": batched, "summary": str((out / "summary.json").resolve()),
-                    "context": run_context(args, rtf, scenario_path), **overrides.get("swarm_monitor", {})},
+                    "context": run_context(args, rtf, scenario_path),
+                    "status_period": 0.0 if args.quiet else float(args.status_period),
+                    **overrides.get("swarm_monitor", {})},
         env=env)
     return RunDescription(scenario, scenario_path, out, tuple(processes), monitor, float(timeout), float(rtf),
                           args.stepping, formation, derive, batched, env)

@@ -4,7 +4,11 @@ A run is over when every UAV has arrived or collided, when the simulated time pa
 timeout, when a process died (the launcher's children), when the world refused the plan
 (/world/events KIND_PLAN_REFUSED: infeasible UAVs and no ``allow_infeasible``; stop reason
 REFUSED), or on SIGINT/SIGTERM. Each infeasible UAV of a plan (KIND_PLAN_INFEASIBLE) is printed as
-it is announced, before the clock starts, and listed in summary.json's ``plan_infeasible``. The collected
+it is announced, before the clock starts, and listed in summary.json's ``plan_infeasible``. While
+it flies, the status of swarm_bringup.run_status is shown: one live line on a terminal
+(``status_live``), else a plain line every ``status_period`` simulated seconds (0: none); and every
+warning the moment it arrives — a limit breached or a collision (/world/events), a safety-filter
+fallback, a replan — with UAV ids and simulated time. The collected
 states are turned into the run's metrics by swarm_bringup.run_metrics. The monitor subscribes
 reliably (every state and formation status of the run, so that the metrics of a lockstep run are
 the same every time) and takes every ready message between its checks of the run (every 0.1 s of
@@ -31,10 +35,12 @@ import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
+from tqdm import tqdm
 
 import swarm_topics as topics
 from swarm_bringup.bringup_parameters import MONITOR_PARAMETERS
 from swarm_bringup.run_metrics import TraceBuilder, formation_graph, run_metrics
+from swarm_bringup.run_status import RunStatus, event_warning
 from swarm_bringup.run_summary import REFUSED, mission_succeeded, write_summary
 from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmEvent, SwarmPlan, SwarmState
 from swarm_node import lifecycle
@@ -91,8 +97,14 @@ class RunMonitor(Node):
         self.create_subscription(SwarmEvent, topics.EVENTS, self._on_event, topics.EVENT_QOS)
         self.infeasible: list[str] = []  # the plans' infeasible UAVs, as announced
         self.refused = False
+        self.status = RunStatus(self.scenario)
+        self.display = StatusDisplay(self.settings["status_live"], self.settings["status_period"])
 
     def _on_event(self, msg: SwarmEvent) -> None:
+        warning = event_warning(seconds_of(msg.header.stamp), msg.kind, msg.uav_id, msg.other_id, msg.distance,
+                                msg.threshold)
+        if warning:
+            self.display.warn(warning)
         if msg.kind == SwarmEvent.KIND_PLAN_INFEASIBLE:
             line = infeasible_line(msg)
             self.infeasible.append(line)
@@ -111,11 +123,16 @@ class RunMonitor(Node):
         stamp = seconds_of(msg.header.stamp)
         self.sim_time = max(self.sim_time, stamp)
         self.trace.add_states(stamp, states.uav_ids, states.positions, states.modes)
+        self.status.add_states(stamp, states.uav_ids, states.positions, states.modes)
 
     def _on_formation(self, msg: FormationStatus) -> None:
         if msg.safety_active:
             self.trace.add_safety(msg.uav_id, msg.safety_commands, msg.safety_changes, msg.safety_fallbacks,
                                   msg.safety_max_deviation, msg.safety_last_fallback)
+            warning = self.status.add_safety(msg.uav_id, msg.safety_fallbacks, msg.safety_last_fallback)
+            if warning:
+                self.display.warn(warning)
+        self.status.add_formation(msg.uav_id, msg.formation_error)
         if np.isfinite(msg.formation_error):
             deviation = msg.plan_deviation
             self.trace.add_formation(seconds_of(msg.header.stamp), msg.formation_error, msg.uav_id,
@@ -123,6 +140,45 @@ class RunMonitor(Node):
 
     def _on_plan(self, msg: SwarmPlan) -> None:
         self.trace.add_plan(msg.plan_id)
+        self.status.add_plan(list(msg.uav_ids), [np.array([[q.pose.position.x, q.pose.position.y,
+                                                             q.pose.position.z] for q in path.poses])
+                                                   for path in msg.paths])
+        if msg.plan_id > 0:
+            feasible = sum(cost.feasible for cost in msg.costs)
+            self.display.warn(f"t={seconds_of(msg.header.stamp):.1f} s: replan {msg.plan_id} ({msg.algorithm}) of "
+                              f"UAVs {list(msg.uav_ids)}: {feasible}/{len(msg.costs)} feasible")
+
+
+class StatusDisplay:
+    """Where the status goes: a live terminal line (tqdm) or plain lines every ``period`` simulated s."""
+
+    def __init__(self, live: bool, period: float) -> None:
+        self.live, self.period = live, period
+        self.bar: tqdm | None = None
+        self.next_line = period
+
+    def warn(self, line: str) -> None:
+        if self.bar is not None:
+            self.bar.write(f"swarm run: {line}", file=sys.stdout)
+        else:
+            print(f"swarm run: {line}", flush=True)
+
+    def update(self, status: RunStatus) -> None:
+        if status.first is None:
+            return
+        if self.live:
+            if self.bar is None:
+                self.bar = tqdm(total=0, bar_format="{desc}", file=sys.stdout, dynamic_ncols=True, mininterval=0.5)
+            self.bar.set_description_str(status.line(), refresh=False)
+            self.bar.update(0)
+        elif self.period > 0 and status.time >= self.next_line:
+            print(f"swarm run: {status.line()}", flush=True)
+            self.next_line = (status.time // self.period + 1) * self.period
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.refresh()
+            self.bar.close()
 
 
 def _drain(executor: EventsExecutor) -> None:
@@ -148,6 +204,7 @@ def follow_run(node: RunMonitor, executor: EventsExecutor, stopped: threading.Ev
         if time.monotonic() < next_check:
             continue
         next_check = time.monotonic() + 0.1
+        node.display.update(node.status)
         if stopped.is_set():
             reason = "interrupted"
             break
@@ -174,6 +231,7 @@ def follow_run(node: RunMonitor, executor: EventsExecutor, stopped: threading.Ev
                                                       and time.monotonic() - began > startup_timeout):
             reason = "wall-time timeout" if started_at else "start-up timeout (no plan or clock)"
             break
+    node.display.close()
     wall = time.monotonic() - (started_at or began)
     summary = run_metrics(node.trace.build(wall_time=wall, until=timeout), node.scenario, graph=node.graph)
     summary.update(json.loads(settings["context"]))

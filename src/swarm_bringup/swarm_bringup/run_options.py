@@ -99,6 +99,10 @@ OPTIONS = (
     RunOption("multi_host", "discover peers on the subnet instead of localhost only", _boolean, False, flag=True),
     RunOption("foxglove", f"serve a Foxglove live view on ws://127.0.0.1:PORT (default {FOXGLOVE_PORT}), localhost "
                           "only; layout config/foxglove_layout.json", tcp_port, metavar="PORT"),
+    RunOption("quiet", "no status line while the run flies (warnings still print)", _boolean, False, flag=True),
+    RunOption("status_period", "simulated s between plain status lines when the output is not a terminal "
+                               "(default 30; on a terminal one live line instead)", positive_float, 30.0,
+              metavar="S"),
     RunOption("discovery_server", "start a Fast DDS Discovery Server and make every node its client (large swarms; "
                                   "launch: give ADDRESS:PORT of a running one)", _boolean, False, flag=True),
 )

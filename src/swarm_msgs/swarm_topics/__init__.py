@@ -78,6 +78,8 @@ REPLAN_SERVICE = "/swarm/replan"
 OBSTACLES = "/world/obstacles"
 SCENARIO = "/world/scenario"  # std_msgs/String: the scenario YAML text (transient-local), so bags are self-contained
 EVENTS = "/world/events"
+DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray: every UAV's and the world's health (world_sim.health)
+DIAGNOSTICS_QOS = 10  # as every diagnostic_updater publisher: reliable, volatile, depth 10
 MARKERS = "/world/markers"
 MARKERS_STATIC = "/world/markers_static"
 

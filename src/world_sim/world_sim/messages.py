@@ -4,11 +4,24 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from numpy.typing import NDArray
+from std_msgs.msg import Header
 
 from swarm_msgs.msg import CylinderObstacle, DynamicObstacle, ObstacleSet, SwarmEvent, SwarmPlan
+from world_sim.health import Health, swarm_health
 from world_sim.obstacles import DynamicObstacles, StaticObstacles
-from world_sim.simulation import KIND_UAV, SafetyEvent, WorldSimulation
+from world_sim.simulation import (
+    KIND_DYNAMIC_OBSTACLE,
+    KIND_OBSTACLE,
+    KIND_TERRAIN,
+    KIND_UAV,
+    SafetyEvent,
+    WorldSimulation,
+)
+
+BREACH_NAMES = {KIND_TERRAIN: "terrain", KIND_OBSTACLE: "obstacle", KIND_DYNAMIC_OBSTACLE: "moving obstacle",
+                KIND_UAV: "separation"}
 
 
 def time_msg(seconds: float) -> Time:
@@ -93,3 +106,17 @@ def plan_events(msg: SwarmPlan, refused: bool) -> list[SwarmEvent]:
         event.header.stamp = msg.header.stamp
         event.header.frame_id = "world"
     return events
+
+
+def diagnostic_array(statuses: list[Health], stamp: Time) -> DiagnosticArray:
+    """diagnostic_msgs/DiagnosticArray of the health statuses (world_sim.health)."""
+    return DiagnosticArray(header=Header(stamp=stamp), status=[
+        DiagnosticStatus(level=bytes([status.level]), name=status.name, hardware_id=status.hardware_id,
+                         message=status.message, values=[KeyValue(key=k, value=v) for k, v in status.values])
+        for status in statuses])
+
+
+def world_diagnostics(sim: WorldSimulation, ids: list[int], stamp: Time) -> DiagnosticArray:
+    """/diagnostics of the world's state now: every UAV and the world, breaches so far counted by kind."""
+    breaches = {name: sum(event.kind == kind for event in sim.safety.events) for kind, name in BREACH_NAMES.items()}
+    return diagnostic_array(swarm_health(sim.scenario, ids, sim.time, sim.positions, sim.modes, breaches), stamp)

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import rclpy
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -41,7 +42,7 @@ from swarm_node.parameters import ParameterError
 from swarm_node.ros_parameters import declare
 from world_sim import markers
 from world_sim.lockstep import PendingPlan
-from world_sim.messages import nanoseconds_of, obstacle_set, plan_events, swarm_event, time_msg
+from world_sim.messages import nanoseconds_of, obstacle_set, plan_events, swarm_event, time_msg, world_diagnostics
 from world_sim.scenario import ScenarioError
 from world_sim.start_up import Poll
 from world_sim.state_output import StateOutput
@@ -76,6 +77,8 @@ class WorldNode(Node):
         self.marker_pub = self.create_publisher(MarkerArray, topics.MARKERS, topics.EVENT_QOS)
         self.static_marker_pub = self.create_publisher(MarkerArray, topics.MARKERS_STATIC, topics.PLAN_QOS)
         self.scenario_pub = self.create_publisher(String, topics.SCENARIO, topics.PLAN_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, topics.DIAGNOSTICS_QOS)
+        self.diagnostics_period, self.next_diagnostics = float(p["diagnostics_period"]), 0.0
         self.published = lifecycle.PublishCounts()
         self.published.publish(self.scenario_pub, String(data=Path(p["scenario"]).read_text()))
         for index, uav_id in enumerate(self.ids):
@@ -206,6 +209,9 @@ class WorldNode(Node):
     def _publish_instant(self, stamp: Time) -> bool:
         """One control instant's clock, states and (when due) obstacles; whether an observation went out."""
         self.clock_pub.publish(ClockMsg(clock=stamp))
+        if self.diagnostics_period > 0 and self.sim.time >= self.next_diagnostics:
+            self.diagnostics_pub.publish(world_diagnostics(self.sim, self.ids, stamp))
+            self.next_diagnostics = (self.sim.time // self.diagnostics_period + 1) * self.diagnostics_period
         self.states.publish(stamp, self.sim.time, self.stepping.plan_in_force(nanoseconds_of(stamp)),
                             self.sim.positions, self.sim.velocities, self.sim.air_velocities, self.sim.modes)
         if not self.stepping.observation_due(self.sim.time):

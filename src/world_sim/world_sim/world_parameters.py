@@ -66,6 +66,8 @@ PARAMETERS = table((
               "every state)", minimum=0.0, read_only=True),
     Parameter("marker_period", 1.0, "Wall seconds between RViz marker updates (> 0)",
               minimum=0.0, open_minimum=True, read_only=True),
+    Parameter("diagnostics_period", 1.0, "Simulated seconds between /diagnostics (every UAV's and the world's "
+              "health, world_sim.health; 0: none)", minimum=0.0, read_only=True),
 ))
 
 
