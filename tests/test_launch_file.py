@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import json
 import os
 import sys
 from pathlib import Path
@@ -211,8 +212,12 @@ def _uav_ids(command: list[str]) -> list[str]:
 
 
 def _relocated(parameters: dict, tmp_path: Path) -> dict:
-    """The run's own folder (launch vs run output) named alike, so that only the rest is compared."""
-    text = yaml.safe_dump(parameters)
+    """The run's own folder (launch vs run output) named alike, and the recorded command line (``swarm run ...``
+    against ``ros2 launch ...``) left out, so that only the rest is compared."""
+    if "run_record" in parameters:  # compared as a mapping, without the command line
+        record = json.loads(parameters["run_record"])
+        parameters = {**parameters, "run_record": {**record, "command": "COMMAND"}}
+    text = yaml.safe_dump(parameters, width=1 << 20)  # no folded lines: a path is replaced whole
     for folder in ("run", "launch"):
         text = text.replace(str((tmp_path / folder).resolve()), "OUT")
     return yaml.safe_load(text)

@@ -17,7 +17,12 @@ OPTIONS = {"inertia": "scaled", "beta_rule": "shortfall"}
 
 def scenario(uavs: list[tuple[list[float], list[float]]], peaks: list[dict[str, Any]] | None = None) -> Scenario:
     """A flat (or ridged) 30 km x 30 km world in metres with the generator's safety and cost values."""
-    return parse_scenario({
+    return parse_scenario(document(uavs, peaks))
+
+
+def document(uavs: list[tuple[list[float], list[float]]], peaks: list[dict[str, Any]] | None = None) -> dict:
+    """The mapping of :func:`scenario`."""
+    return ({
         "name": "constructed", "length_unit": "m",
         "flying_range": {"x": [-1000.0, 31000.0], "y": [-1000.0, 31000.0], "z": [0.0, 4000.0]},
         "terrain": {"peaks": peaks or [{"height": 10.0, "centre": [29000.0, 29000.0], "sigma": [500.0, 500.0]}]},
@@ -122,6 +127,20 @@ def test_two_crossing_uavs_that_clear_the_terrain_are_separated_by_a_departure_d
     for uav in repaired.uavs:  # flown, never waited: every leg at 0.7 x cruise or faster
         speeds = np.linalg.norm(np.diff(uav.waypoints, axis=0), axis=1) / np.diff(uav.times)
         assert speeds.min() >= 0.7 * 50.0 - 1e-9 and speeds.max() <= 50.0 + 1e-9
+
+
+def test_k_is_raised_where_the_routes_need_more_legs_than_the_leg_length_limit_allows() -> None:
+    from swarm_planner.mission.planning import waypoints_needed
+
+    starts, goals = np.zeros((2, 3)), np.array([[24000.0, 0.0, 0.0], [9000.0, 0.0, 0.0]])
+    assert waypoints_needed(starts, goals, 3, 30000.0) == 3  # 4 legs of 6 km: room enough
+    assert waypoints_needed(starts, goals, 3, 5000.0) == 5  # 24 km / (0.8 x 5 km) = 6 legs
+    limited = document([([0.0, 10000.0, 0.0], [23000.0, 10000.0, 400.0])])  # 23.0 km / 4 km: 6 legs
+    limited["constraints"]["leg_length"] = [200.0, 5000.0]
+    plan = plan_swarm(parse_scenario(limited), seed=0, n_particles=10, max_iter=20, options=OPTIONS)
+    assert plan.n_waypoints == 5 and plan.uavs[0].waypoints.shape == (7, 3)  # K = 3 asked: 4 legs >= 5.75 km
+    legs = np.linalg.norm(np.diff(plan.uavs[0].waypoints, axis=0), axis=1)
+    assert plan.uavs[0].cost.leg_length_violations == int((legs > 5000.0).sum() + (legs < 200.0).sum())
 
 
 def test_repair_is_deterministic_per_seed_and_changes_nothing_when_the_pass_is_feasible() -> None:

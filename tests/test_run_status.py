@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from swarm_bringup.run_status import RunStatus, event_warning, remaining_length
+from swarm_bringup.run_status import RunStatus, remaining_length
+from world_sim.health import event_warning
 from world_sim.scenario import load_scenario
 from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED
 

@@ -79,7 +79,13 @@ def test_scenario1_fovppso_fixed_wing_recorded(tmp_path):
     code, summary, output = swarm_run(tmp_path, "config/scenario1.yaml", "--rtf", "20", "--record", str(record))
     assert_mission_ok(code, summary, output, "config/scenario1.yaml")
     assert summary["formation_rms_error_m"] < FORMATION_RMS_BOUND
+    # on a pipe: a plain status line every 30 simulated s, no control characters; the end says where things are
+    lines = re.findall(r"^swarm run: t=(\d+\.\d) s \| arrived (\d)/9 \| speed .* \| ETA .*$", output, re.M)
+    assert len(lines) >= int(summary["sim_time_s"] // 30) - 1 and 30.0 <= float(lines[0][0]) < 34.0  # at the monitor's next check
+    assert "\r" not in output and "\x1b" not in output
+    assert f"  bag                    {(record / 'bag').resolve()}" in output and "  logs  " in output
     contents = read_bag(record / "bag")
+    assert contents.run_record["command"].startswith("swarm run config/scenario1.yaml --rtf 20 --record")
     counts = contents.topic_counts
     for topic in ["/clock", "/swarm/plan", "/swarm/planner_progress", "/world/scenario", "/world/obstacles",
                   "/world/markers_static"] + [f"/uav{i}/{kind}" for i in range(9)
@@ -105,6 +111,7 @@ def test_scenario1_fovppso_fixed_wing_recorded(tmp_path):
     page = (report_dir / "report.html").read_text()
     assert page.count('<img alt="') >= 7 and page.count("data:image/png;base64,") == page.count("<img")
     assert not re.search(r"https?://", page) and "goal reached" in page  # the events, from the bag
+    assert "<pre>swarm run config/scenario1.yaml --rtf 20 --record" in page  # the command line, from the bag
     for metric in ("neighbour_relative_rms_m", "leader_relative_rms_m"):  # the bag's statuses = the live ones
         assert report[metric] == pytest.approx(summary[metric], rel=0.05), metric
 

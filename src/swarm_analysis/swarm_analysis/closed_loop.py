@@ -149,4 +149,7 @@ def command_agents(agents: list[FormationAgent], rows: Mapping[int, int], now: f
         accelerations[row], active[row] = command.acceleration, True
         if trace is not None:
             trace.add_formation(now, command.formation_error, agent.uav_id, tuple(command.plan_deviation))
+            if agent.safety is not None:  # the filter's counts, as the agent's formation status carries them
+                trace.add_safety(agent.uav_id, agent.safety.commands, agent.safety.changes, agent.safety.fallbacks,
+                                 agent.safety_peak_deviation, agent.last_fallback)
     return active

@@ -37,6 +37,7 @@ class BagContents:
     progress: list[dict] = field(default_factory=list)  # plan_id, uav_id, iteration, best_fitness, beta, ...
     formation: dict[int, list[tuple[float, float]]] = field(default_factory=dict)
     events: list[dict] = field(default_factory=list)  # /world/events: time_s, kind (a name), uav_id, ...
+    run_record: dict = field(default_factory=dict)  # /world/run: the command line and settings (older bags: none)
 
 
 EVENT_KINDS = ("terrain", "obstacle", "moving obstacle", "separation", "goal reached", "plan infeasible",
@@ -84,6 +85,8 @@ def _add_message(contents: BagContents, builder: TraceBuilder, topic: str, msg: 
         builder.add_state(_seconds(msg.header.stamp), msg.uav_id, (p.x, p.y, p.z), msg.mode)
     elif topic.endswith("/formation_status"):
         _add_formation_status(contents, builder, msg)
+    elif topic == "/world/run":
+        contents.run_record = json.loads(msg.data)
     elif topic == "/world/events":
         kind = int(msg.kind)
         contents.events.append({
@@ -122,7 +125,7 @@ def read_bag(bag: Path) -> BagContents:
         builder = TraceBuilder([int(i) for i in scenario.uav_ids])
         contents = BagContents(scenario, RunTrace(np.zeros(0), np.zeros((0, 0, 3)), np.zeros((0, 0))), counts)
         wanted = [c for c in reader.connections if c.topic.endswith(("/state", "/formation_status"))
-                  or c.topic in ("/swarm/plan", "/swarm/planner_progress", "/world/events")]
+                  or c.topic in ("/swarm/plan", "/swarm/planner_progress", "/world/events", "/world/run")]
         for connection, _, raw in reader.messages(connections=wanted):
             _add_message(contents, builder, connection.topic, reader.deserialize(raw, connection.msgtype))
     contents.trace = builder.build()
@@ -147,9 +150,11 @@ def make_report(bag: Path, out: Path | None = None, formation: Path | None = Non
     summary["plans"] = plan_diagnosis(contents.plans)
     summary["bag"] = str(Path(bag).resolve())
     summary.setdefault("scenario", contents.scenario.name)
+    summary["run_record"] = contents.run_record
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     write_report_figures(contents, out, graph)
-    (out / "report.html").write_text(html_report(summary, out, contents.events, None))
+    (out / "report.html").write_text(html_report(summary, out, contents.events,
+                                                 contents.run_record.get("command") or None))
     return out
 
 

@@ -88,6 +88,12 @@ def _plans(plans: Sequence[Mapping[str, Any]]) -> str:
     return _table(rows, ("plan", "algorithm", "feasible UAVs", "infeasible UAVs"))
 
 
+def _settings(record: Mapping[str, Any]) -> str:
+    """The run's recorded settings (the bag's /world/run) as a table."""
+    rows = list((record.get("settings") or {}).items())
+    return _table(rows, ("setting", "value")) if rows else ""
+
+
 def html_report(summary: Mapping[str, Any], figures: Path, events: Sequence[Mapping[str, Any]],
                 command: str | None) -> str:
     """The page (module docstring) of a report's ``summary`` (report.make_report's summary.json), the PNGs
@@ -101,7 +107,8 @@ def html_report(summary: Mapping[str, Any], figures: Path, events: Sequence[Mapp
                          ("t (s)", "kind", "UAV", "other", "distance (m)", "limit (m)", "constraint", "leg"))
         if events else "<p>No events (no breach, collision, goal or plan event was published).</p>",
         "plans": _plans(summary.get("plans") or []),
-        "command": f"<pre>{html.escape(command)}</pre>" if command else "<p>Not recorded in this bag.</p>",
+        "command": (f"<pre>{html.escape(command)}</pre>" if command else "<p>Not recorded in this bag.</p>")
+        + _settings(summary.get("run_record") or {}),
     }
     body = []
     for key, title in SECTIONS.items():

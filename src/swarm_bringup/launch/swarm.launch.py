@@ -14,6 +14,8 @@ with ``IncludeLaunchDescription`` and the same arguments.
 from __future__ import annotations
 
 import os
+import shlex
+import sys
 from pathlib import Path
 
 from launch import LaunchDescription
@@ -44,6 +46,7 @@ def _run(context, *args, **kwargs) -> list:
     values = {option.name: LaunchConfiguration(option.name).perform(context) for option in OPTIONS}
     scenario_path = LaunchConfiguration("scenario").perform(context) or str(CONFIG_DIR / "scenario2.yaml")
     options = from_launch_arguments(scenario_path, values)
+    options.command_line = shlex.join(sys.argv)  # the ros2 launch command, which the bag records
     description = plan_run(load_scenario(options.scenario), options)
     monitor = _node(description.monitor)
     domain = os.environ.get("ROS_DOMAIN_ID", "0")

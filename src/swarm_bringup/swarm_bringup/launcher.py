@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import os
+import shlex
 import shutil
 import signal
 import socket
@@ -184,7 +185,8 @@ def run(args: argparse.Namespace) -> int:
     outcome, codes, signalled = fly(description, env, server)
     summary = outcome.summary
     summary.update({"ros_domain_id": env["ROS_DOMAIN_ID"], "discovery": discovery, "process_exit_codes": codes,
-                    "launcher_wall_time_s": time.monotonic() - began})
+                    "launcher_wall_time_s": time.monotonic() - began,
+                    "logs": str((description.out / "logs").resolve())})
     write_summary(summary, Path(description.monitor.parameters["summary"]))
     for child in outcome.crashed:
         print(f"swarm run: process {child.name} exited early (code {child.process.returncode}); "
@@ -257,7 +259,9 @@ def port_free(port: int) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = build_parser().parse_args(argv)
+    args.command_line = shlex.join(["swarm", *argv])
     try:
         return run(args)
     except ScenarioError as error:

@@ -184,6 +184,8 @@ def describe_run(scenario: Scenario, scenario_path: Path, args: argparse.Namespa
     if args.model:
         world["dynamics_model"] = args.model
     world["allow_infeasible"] = bool(args.allow_infeasible)
+    world["run_record"] = json.dumps({"command": args.command_line,
+                                      "settings": json.loads(run_context(args, rtf, scenario_path))})
     planner: dict[str, Any] = dict(common)
     if args.algorithm:
         planner["algorithm"] = args.algorithm

@@ -7,8 +7,8 @@ REFUSED), or on SIGINT/SIGTERM. Each infeasible UAV of a plan (KIND_PLAN_INFEASI
 it is announced, before the clock starts, and listed in summary.json's ``plan_infeasible``. While
 it flies, the status of swarm_bringup.run_status is shown: one live line on a terminal
 (``status_live``), else a plain line every ``status_period`` simulated seconds (0: none); and every
-warning the moment it arrives — a limit breached or a collision (/world/events), a safety-filter
-fallback, a replan — with UAV ids and simulated time. The collected
+warning the moment it arrives — a limit breached (/world/events), a UAV that collided or holds, a
+safety-filter fallback, a replan — with UAV ids and simulated time. The collected
 states are turned into the run's metrics by swarm_bringup.run_metrics. The monitor subscribes
 reliably (every state and formation status of the run, so that the metrics of a lockstep run are
 the same every time) and takes every ready message between its checks of the run (every 0.1 s of
@@ -40,7 +40,7 @@ from tqdm import tqdm
 import swarm_topics as topics
 from swarm_bringup.bringup_parameters import MONITOR_PARAMETERS
 from swarm_bringup.run_metrics import TraceBuilder, formation_graph, run_metrics
-from swarm_bringup.run_status import RunStatus, event_warning
+from swarm_bringup.run_status import RunStatus
 from swarm_bringup.run_summary import REFUSED, mission_succeeded, write_summary
 from swarm_msgs.msg import FormationStatus, FormationStatusArray, SwarmEvent, SwarmPlan, SwarmState
 from swarm_node import lifecycle
@@ -49,6 +49,7 @@ from swarm_node.ros_parameters import declare
 from swarm_planner.mission.diagnosis import Violation
 from swarm_topics.swarm_states import unpack_swarm_state
 from uav_agent.formation_config import ConfigError, load_config
+from world_sim.health import event_warning
 from world_sim.messages import seconds_of
 from world_sim.scenario import ScenarioError, load_scenario
 from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED
@@ -123,7 +124,8 @@ class RunMonitor(Node):
         stamp = seconds_of(msg.header.stamp)
         self.sim_time = max(self.sim_time, stamp)
         self.trace.add_states(stamp, states.uav_ids, states.positions, states.modes)
-        self.status.add_states(stamp, states.uav_ids, states.positions, states.modes)
+        for warning in self.status.add_states(stamp, states.uav_ids, states.positions, states.modes):
+            self.display.warn(warning)
 
     def _on_formation(self, msg: FormationStatus) -> None:
         if msg.safety_active:

@@ -109,7 +109,9 @@ OPTIONS = (
 
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    """The options of ``run`` on an argparse parser (everything but the scenario)."""
+    """The options of ``run`` on an argparse parser (everything but the scenario); ``command_line`` (what the
+    bag records as the run's command) starts empty: the caller sets it."""
+    parser.set_defaults(command_line="")
     for option in OPTIONS:
         if option.flag:
             parser.add_argument(option.flag_name, dest=option.name, action="store_true", help=option.help)
@@ -136,7 +138,7 @@ def from_launch_arguments(scenario: str, values: dict[str, str]) -> argparse.Nam
 
     Raises ``argparse.ArgumentTypeError`` naming the argument for a bad value.
     """
-    parsed: dict[str, Any] = {"scenario": Path(scenario), "discovery_address": None}
+    parsed: dict[str, Any] = {"scenario": Path(scenario), "discovery_address": None, "command_line": ""}
     for option in OPTIONS:
         text = values.get(option.name, "").strip()
         try:

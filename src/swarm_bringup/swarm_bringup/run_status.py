@@ -6,8 +6,10 @@ achieved speed (simulated s per wall s), the minimum separation and terrain clea
 (every state received, outside the take-off and landing zones as world_sim.safety counts them),
 the formation RMS error over the UAVs' latest statuses, replans, and an ETA from the remaining
 planned path length at the cruise speed (the UAV furthest from its goal, in wall s at the achieved
-speed). :func:`event_warning` and :meth:`RunStatus.add_safety` word the warnings: a breach or a
-collision from /world/events, a safety-filter fallback, with UAV ids and simulated time.
+speed). The warnings, with UAV ids and simulated time: a breach from /world/events
+(world_sim.health.event_warning, which the world also logs), a UAV that collided, holds (its agent
+silent or without a plan) or flies again (:meth:`RunStatus.add_states`), a safety-filter fallback
+(:meth:`RunStatus.add_safety`).
 """
 
 from __future__ import annotations
@@ -21,20 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from world_sim import safety
 from world_sim.scenario import Scenario
-from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED
-
-LIMIT_EVENTS = {0: "terrain clearance", 1: "obstacle clearance", 2: "moving-obstacle clearance",
-                3: "separation", 7: "geofence margin"}  # swarm_msgs/SwarmEvent kinds with a limit
-
-
-def event_warning(stamp: float, kind: int, uav_id: int, other_id: int, distance: float, threshold: float) -> str | None:
-    """The warning line of a /world/events event (None: not a warning, e.g. a goal reached or a plan event)."""
-    name = LIMIT_EVENTS.get(kind)
-    if name is None:
-        return None
-    other = f" with UAV {other_id}" if kind == 3 else f" (obstacle {other_id})" if kind in (1, 2) else ""
-    depth = "" if kind == 7 else f", {threshold - distance:.1f} m inside"
-    return f"t={stamp:.1f} s: UAV {uav_id} below its {name}{other}: {distance:.1f} m against {threshold:g} m{depth}"
+from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED, MODE_HOLDING
 
 
 def remaining_length(position: NDArray[np.float64], waypoints: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -68,15 +57,18 @@ class RunStatus:
         self.fallbacks = np.zeros(n, dtype=np.int64)
         self.first: tuple[float, float] | None = None  # (simulated, wall) s of the first state
 
-    def add_states(self, stamp: float, uav_ids: ArrayLike, positions: ArrayLike, modes: ArrayLike) -> None:
-        """States of one stamp; the running minima over every state received."""
+    def add_states(self, stamp: float, uav_ids: ArrayLike, positions: ArrayLike, modes: ArrayLike) -> list[str]:
+        """States of one stamp; the running minima over every state received. Returns the warnings of the
+        UAVs that collided, began to hold or fly again."""
         rows = [self.index.get(int(uav), -1) for uav in np.asarray(uav_ids).reshape(-1)]
         known = np.array([r >= 0 for r in rows], dtype=bool)
         if not known.any():
-            return
+            return []
         columns = np.array(rows)[known]
         points = np.asarray(positions, dtype=float).reshape(-1, 3)[known]
+        before = self.modes.copy()
         self.positions[columns], self.modes[columns] = points, np.asarray(modes).reshape(-1)[known]
+        warnings = self._mode_warnings(stamp, before)
         if self.first is None:
             self.first = (stamp, self.clock())
         self.time = max(self.time, stamp)
@@ -88,6 +80,16 @@ class RunStatus:
         if flying.sum() > 1:
             gaps = safety.uav_separations(self.positions[flying])
             self.min_separation = min(self.min_separation, float(gaps[np.triu_indices(len(gaps), 1)].min()))
+        return warnings
+
+    def _mode_warnings(self, stamp: float, before: NDArray) -> list[str]:
+        changed = np.flatnonzero(before != self.modes)
+        ids = list(self.index)
+        words = {MODE_COLLIDED: "collided", MODE_HOLDING: "holding (its agent silent or without a plan)"}
+        lines = [f"t={stamp:.1f} s: UAV {ids[row]} {words[int(self.modes[row])]}" for row in changed
+                 if int(self.modes[row]) in words]
+        return lines + [f"t={stamp:.1f} s: UAV {ids[row]} flying again" for row in changed
+                        if before[row] == MODE_HOLDING and self.modes[row] not in words]
 
     def add_formation(self, uav_id: int, error: float) -> None:
         if uav_id in self.index and math.isfinite(error):

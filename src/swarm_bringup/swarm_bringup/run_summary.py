@@ -44,3 +44,16 @@ def print_summary(summary: dict) -> None:
           f"  (real-time factor {fmt(summary.get('real_time_factor'))} of {summary.get('requested_real_time_factor')})")
     period = summary.get("control_period_s")
     print(f"  stepping               {summary.get('stepping')}" + (f", control period {period:g} s" if period else ""))
+    safety = summary.get("safety") or {}
+    if safety:
+        breaches = {name: block["breaches"] for name, block in safety.items() if name != "filter" and block["breaches"]}
+        flt = safety.get("filter") or {}
+        changed = flt.get("changed_fraction")
+        print("  safety                 " + (", ".join(f"{n}: {c} breaches" for n, c in breaches.items())
+                                             or "no limit breached") + "; filter: "
+              + (f"{100 * changed:.2f} % of {flt['commands']} commands changed, {flt['fallbacks']} fallbacks"
+                 if changed is not None else "off"))
+    if summary.get("logs"):
+        print(f"  logs                   {summary['logs']}")
+    if summary.get("bag"):
+        print(f"  bag                    {summary['bag']}  (report: ./scripts/swarm report {summary['bag']})")

@@ -76,6 +76,7 @@ PLANNER_PROGRESS = "/swarm/planner_progress"
 PLANNER_SYNC = "/swarm/planner_sync"  # swarm_msgs/PlannerSync: the planner's answers to obstacle observations
 REPLAN_SERVICE = "/swarm/replan"
 OBSTACLES = "/world/obstacles"
+RUN_RECORD = "/world/run"  # std_msgs/String: the run's command line and settings (JSON; transient-local) for bags
 SCENARIO = "/world/scenario"  # std_msgs/String: the scenario YAML text (transient-local), so bags are self-contained
 EVENTS = "/world/events"
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray: every UAV's and the world's health (world_sim.health)

@@ -27,7 +27,7 @@ SAFETY_FIELDS = {  # parameter -> SafetySettings field
     "safety_decay_rate": "decay_rate", "safety_traffic_horizon": "traffic_horizon",
     "safety_model_margin": "model_margin", "safety_age_growth": "age_growth",
     "safety_obstacle_speed_change": "obstacle_speed_change", "safety_traffic_timeout": "traffic_timeout",
-    "safety_tolerance": "tolerance", "safety_barrier_cap": "barrier_cap",
+    "safety_tolerance": "tolerance", "safety_barrier_cap": "barrier_cap", "safety_takeoff_ramp": "takeoff_ramp",
 }
 VEHICLE_PARAMETERS = ("climb_rate_max", "climb_rate_min", "control_period")  # the world's, passed by the run
 
@@ -99,6 +99,9 @@ PARAMETERS = table((
               "cap): commands are left alone while every margin exceeds it, m (> 0)", minimum=0.0, open_minimum=True),
     Parameter("safety_tolerance", _SAFETY.tolerance, "Safety filter: how far h may dip below 0 (sampling jitter) "
               "before a command counts as a fallback, m (>= 0)", minimum=0.0),
+    Parameter("safety_takeoff_ramp", _SAFETY.takeoff_ramp, "Safety filter: the outer fraction of the take-off and "
+              "landing zones over which the terrain rule ramps in to its full value at the zone's edge (0: a step "
+              "at the edge; in [0, 1])", minimum=0.0, maximum=1.0),
 ))
 
 

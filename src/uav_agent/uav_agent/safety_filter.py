@@ -70,13 +70,16 @@ class SafetySettings:
     traffic_timeout: float = 10.0  # s, a UAV not heard for longer is no longer predicted
     tolerance: float = 2.0  # m, h may dip this far below 0 before it counts as a fallback (the sampled minimum jitters)
     barrier_cap: float = 200.0  # m, the CBF condition acts on min(h, cap): far from every limit nothing is changed
+    takeoff_ramp: float = 0.5  # the take-off/landing zone's outer fraction over which the terrain rule ramps in
 
     def __post_init__(self) -> None:
         for name in ("decay_rate", "traffic_horizon", "traffic_step", "model_margin", "age_growth",
-                     "obstacle_speed_change", "traffic_timeout", "tolerance", "barrier_cap"):
+                     "obstacle_speed_change", "traffic_timeout", "tolerance", "barrier_cap", "takeoff_ramp"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"safety {name}: must be a finite number >= 0, got {value!r}")
+        if self.takeoff_ramp > 1:
+            raise ValueError(f"safety takeoff_ramp: must be in [0, 1], got {self.takeoff_ramp!r}")
         if self.traffic_step <= 0:
             raise ValueError(f"safety traffic_step: must be > 0, got {self.traffic_step!r}")
         if self.samples_per_turn < 8:
@@ -157,7 +160,7 @@ class SafetyFilter:
                                   self.ceiling, params.envelope_time, times)  # (R, B, S, 3)
         if near.any():
             spacing = np.broadcast_to(speed[:, None, None] * steps[None, None, :], points.shape[:-1])
-            static = self.hazards.static_margins(points, spacing, s.model_margin, slope).min(axis=2)
+            static = self.hazards.static_margins(points, spacing, s.model_margin, slope, s.takeoff_ramp).min(axis=2)
             result[..., :STATIC_KINDS] = np.where(near, static, np.inf)
         ahead = points[:, :, :len(self.traffic_times)]  # (R, B, T, 3)
         look = offsets[:, None] + self.traffic_times[None, :]  # (R, T) s from now

@@ -39,15 +39,22 @@ class Hazards:
         shape = np.where(gaps <= 1.0, math.exp(-0.5), gaps * np.exp(-0.5 * gaps**2))
         return float((terrain.amplitudes / terrain.sigmas.min(axis=1) * shape).sum())
 
-    def static_margins(self, points: NDArray, spacing: NDArray, model_margin: float, slope: float) -> NDArray:
+    def static_margins(self, points: NDArray, spacing: NDArray, model_margin: float, slope: float,
+                       ramp: float = 0.0) -> NDArray:
         """(..., 3) terrain, cylinder and geofence margins of points (..., 3); ``spacing`` (...) the
         distance to the next sample (half of it is allowed for between samples, with the terrain's
-        ``slope`` bound there)."""
+        ``slope`` bound there). The terrain rule is waived near the UAV's start and goal: within
+        (1 - ``ramp``) x the take-off radius wholly; over the zone's outer ``ramp`` fraction the required
+        clearance (limit + allowances) grows linearly to its full value at the zone's edge, so that the
+        barrier is continuous where a climbing UAV leaves the zone (ramp 0: a step at the edge)."""
         scenario, limits = self.scenario, self.scenario.safety
         half = 0.5 * spacing
-        terrain = scenario.terrain.clearance(points) - limits.terrain - model_margin - half * (1 + slope)
+        required = limits.terrain + model_margin + half * (1 + slope)
         near = np.linalg.norm(points[..., None, :2] - self.takeoff_points, axis=-1).min(axis=-1)
-        terrain = np.where(near <= limits.takeoff_radius, np.inf, terrain)
+        radius = limits.takeoff_radius
+        share = np.clip((near - (1.0 - ramp) * radius) / (ramp * radius), 0.0, 1.0) if ramp > 0 and radius > 0 \
+            else (near > radius).astype(float)
+        terrain = np.where(share > 0, scenario.terrain.clearance(points) - share * required, np.inf)
         if len(scenario.static_obstacles):
             cylinders = scenario.static_obstacles.clearance(points).min(axis=-1) - limits.obstacle - model_margin - half
         else:

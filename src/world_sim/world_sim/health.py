@@ -8,6 +8,7 @@ holding (its agent silent or without a plan); else OK with its mode. Values: mod
 and the nearest UAV's distance. The world (``world_sim``): ERROR if a UAV collided, WARN if a limit
 was breached so far or a UAV holds, else OK; values: simulated time, arrived, collided, breaches so
 far per kind. ``rqt_robot_monitor``, Foxglove's diagnostics panel and ``ros2 topic echo`` read them.
+:func:`event_warning` words a /world/events breach as the world logs it and ``swarm run`` prints it.
 """
 
 from __future__ import annotations
@@ -23,6 +24,19 @@ from world_sim.scenario import Scenario
 from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED, MODE_HOLDING, UavMode
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
+
+LIMIT_EVENTS = {0: "terrain clearance", 1: "obstacle clearance", 2: "moving-obstacle clearance",
+                3: "separation", 7: "geofence margin"}  # swarm_msgs/SwarmEvent kinds with a limit
+
+
+def event_warning(stamp: float, kind: int, uav_id: int, other_id: int, distance: float, threshold: float) -> str | None:
+    """The warning line of a /world/events event (None: not a warning, e.g. a goal reached or a plan event)."""
+    name = LIMIT_EVENTS.get(kind)
+    if name is None:
+        return None
+    other = f" with UAV {other_id}" if kind == 3 else f" (obstacle {other_id})" if kind in (1, 2) else ""
+    depth = "" if kind == 7 else f", {threshold - distance:.1f} m inside"
+    return f"t={stamp:.1f} s: UAV {uav_id} below its {name}{other}: {distance:.1f} m against {threshold:g} m{depth}"
 
 
 @dataclass(frozen=True)

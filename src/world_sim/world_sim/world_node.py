@@ -41,6 +41,7 @@ from swarm_node import lifecycle
 from swarm_node.parameters import ParameterError
 from swarm_node.ros_parameters import declare
 from world_sim import markers
+from world_sim.health import event_warning
 from world_sim.lockstep import PendingPlan
 from world_sim.messages import nanoseconds_of, obstacle_set, plan_events, swarm_event, time_msg, world_diagnostics
 from world_sim.scenario import ScenarioError
@@ -81,6 +82,8 @@ class WorldNode(Node):
         self.diagnostics_period, self.next_diagnostics = float(p["diagnostics_period"]), 0.0
         self.published = lifecycle.PublishCounts()
         self.published.publish(self.scenario_pub, String(data=Path(p["scenario"]).read_text()))
+        self.run_pub = self.create_publisher(String, topics.RUN_RECORD, topics.PLAN_QOS)
+        self.published.publish(self.run_pub, String(data=p["run_record"]))
         for index, uav_id in enumerate(self.ids):
             self.create_subscription(AccelStamped, topics.uav_command(uav_id), partial(self._on_command, index),
                                      topics.CONTROL_QOS)
@@ -182,11 +185,19 @@ class WorldNode(Node):
             self.wake.reset()
             return
         self.sim.set_commands(*self.intake.pop_received())
-        for event in self.sim.advance(self.stepping.steps_per_control):
-            self.published.publish(self.event_pub, swarm_event(event, self.ids))
+        self._publish_events(self.sim.advance(self.stepping.steps_per_control))
         stamp = time_msg(self.sim.time)
         observation = self._publish_instant(stamp)
         self.gate.begin(nanoseconds_of(stamp), _now(), observation)
+
+    def _publish_events(self, events: list) -> None:
+        """The step's safety events on /world/events; the breaches also as warnings on /rosout."""
+        for event in events:
+            msg = swarm_event(event, self.ids)
+            self.published.publish(self.event_pub, msg)
+            warning = event_warning(event.time, msg.kind, msg.uav_id, msg.other_id, msg.distance, msg.threshold)
+            if warning:
+                self.get_logger().warn(warning)
 
     def _on_wake(self) -> None:
         self.wake.cancel()
@@ -201,8 +212,7 @@ class WorldNode(Node):
         poll = self._poll_start()
         if poll.started and not self.stepping.finished(self.sim.time, self.sim.all_done):
             steps = self.stepping.free_steps()
-            for event in self.sim.advance(steps) if steps else ():
-                self.published.publish(self.event_pub, swarm_event(event, self.ids))
+            self._publish_events(self.sim.advance(steps) if steps else [])
         if poll.started or self.start_up.heartbeat_due(_now()):
             self._publish_instant(time_msg(self.sim.time))
 

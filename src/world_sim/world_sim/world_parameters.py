@@ -15,6 +15,8 @@ STEPPING = ("lockstep", "free")
 
 PARAMETERS = table((
     Parameter("scenario", "", "Path of the scenario YAML (see config/scenario1.yaml)", read_only=True),
+    Parameter("run_record", "{}", "The run's command line and settings (JSON), published on /world/run so that a "
+              "bag records them", read_only=True),
     Parameter("dynamics_model", "fixed_wing", f"Vehicle model: one of {', '.join(MODELS)}", choices=MODELS,
               read_only=True),
     Parameter("climb_rate_max", 10.0, "Fixed-wing climb-rate limit lambda_max, m/s (> 0)",

@@ -31,6 +31,7 @@ scenario 2 FO-VPPSO 10/10, PSO 6/10, VPPSO 4/10 (results/campaign_s1, campaign_s
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, fields, replace
@@ -190,6 +191,19 @@ class _Tracker:
         return ConvergenceHistory(**{f.name: np.array(self.rows[f.name]) for f in fields(ConvergenceHistory)})
 
 
+LEG_SHARE = 0.8  # a raised K's legs span at most this share of the leg-length limit on the straight line
+
+
+def waypoints_needed(starts: NDArray[np.float64], goals: NDArray[np.float64], n_waypoints: int,
+                     leg_max: float) -> int:
+    """K for a plan: ``n_waypoints``, raised (for every UAV: one K per plan) where the longest start-goal
+    distance needs more than K + 1 legs of LEG_SHARE x the leg-length limit, i.e. where Eq. (8) could hold
+    on no path with K waypoints (measured: crossing:100:30:0's longest routes, 125 km against 30 km legs,
+    left its 6 longest infeasible after 543k repair evaluations)."""
+    longest = float(np.linalg.norm(goals - starts, axis=1).max(initial=0.0))
+    return max(int(n_waypoints), math.ceil(longest / (LEG_SHARE * leg_max)) - 1)
+
+
 STRAIGHT = "straight"  # the baseline planner: no optimizer
 PLANNERS = (*METHODS, STRAIGHT)  # every value of plan_swarm's ``method``
 
@@ -238,7 +252,7 @@ def plan_swarm(
         scenario: the world, UAVs and cost parameters.
         method: an optimizer of swarm_planner.optim.METHODS ("fovppso", "vppso", "pso", "fopso") or "straight".
         seed: seed of the random generators (one spawned per UAV).
-        n_waypoints: K free waypoints per path.
+        n_waypoints: K free waypoints per path (raised where the routes need more legs: waypoints_needed).
         n_particles, max_iter: optimizer budget per UAV.
         starts: (N, 3) m start positions overriding the scenario's (replanning from the air).
         start_time: s, departure time of the paths (replanning).
@@ -265,6 +279,7 @@ def plan_swarm(
         raise ValueError(f"starts must have shape {scenario.starts.shape}, got {starts.shape}")
     if initial_paths is not None and len(initial_paths) != scenario.n_uavs:
         raise ValueError(f"initial_paths must hold one polyline per UAV ({scenario.n_uavs}), got {len(initial_paths)}")
+    n_waypoints = waypoints_needed(starts, scenario.goals, n_waypoints, scenario.constraints.leg_length_max)
     context = MissionContext.from_scenario(scenario, dynamic_obstacles=dynamic_obstacles, start_time=start_time)
     generators = np.random.default_rng(seed).spawn(scenario.n_uavs)
     began = time.perf_counter()
