@@ -81,7 +81,8 @@ def test_scenario1_fovppso_fixed_wing_recorded(tmp_path):
     assert summary["formation_rms_error_m"] < FORMATION_RMS_BOUND
     # on a pipe: a plain status line every 30 simulated s, no control characters; the end says where things are
     lines = re.findall(r"^swarm run: t=(\d+\.\d) s \| arrived (\d)/9 \| speed .* \| ETA .*$", output, re.M)
-    assert len(lines) >= int(summary["sim_time_s"] // 30) - 1 and 30.0 <= float(lines[0][0]) < 34.0  # at the monitor's next check
+    assert len(lines) >= int(summary["sim_time_s"] // 30) - 1
+    assert 30.0 <= float(lines[0][0]) < 34.0  # at the monitor's next check after 30 s
     assert "\r" not in output and "\x1b" not in output
     assert f"  bag                    {(record / 'bag').resolve()}" in output and "  logs  " in output
     contents = read_bag(record / "bag")

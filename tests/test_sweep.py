@@ -22,9 +22,9 @@ from swarm_analysis.sweep import (
     run_one,
     run_settings,
     shard_from_environment,
-    summarise,
     sweep_jobs,
 )
+from swarm_analysis.sweep_report import summarise
 
 
 @pytest.mark.parametrize("extra", [
@@ -35,6 +35,10 @@ from swarm_analysis.sweep import (
     ["--scenario", "config/no-such-file.yaml"],
     ["--shard", "2/2"],
     ["--shard", "one/2"],
+    ["--condition", "Bad Name:--quiet"],
+    ["--condition", "typo:--safety-filtr off"],
+    ["--condition", "twice:--quiet", "--condition", "twice:--quiet"],
+    ["--scenario", "config/scenario1.yaml", "config/scenario1.yaml"],
 ])
 def test_bad_arguments_exit_2_with_a_message(tmp_path, extra):
     command = [sys.executable, "-m", "swarm_analysis.sweep", "--scenario", "config/scenario1.yaml", "--seeds", "2",
@@ -194,3 +198,28 @@ def test_a_small_sweep_through_the_running_system(tmp_path):
     resumed = json.loads((out / "sweep.json").read_text())
     assert resumed["statistics"] == stats and all(r["resumed"] for r in resumed["runs"])
     assert {folder: (Path(folder) / "launcher.log").stat().st_mtime_ns for folder in logs} == logs
+
+
+def test_conditions_are_cells_compared_paired_by_seed(tmp_path):
+    base = ["--scenario", "config/scenario1.yaml", "--algorithms", "pso,fovppso", "--seeds", "6", "--resume",
+            "--condition", "nominal:", "--condition", "filter-off:--safety-filter off", "--out", str(tmp_path)]
+    args = parse_args(base)
+    jobs = sweep_jobs(args)
+    assert len(jobs) == 24 and jobs[1].name == "nominal-fovppso-seed0" and jobs[2].name == "filter-off-pso-seed0"
+    commands = {job.condition: run_settings(job, args) for job in jobs[:4]}
+    assert commands["filter-off"][-2:] == ["--safety-filter", "off"] and "--safety-filter" not in commands["nominal"]
+    for job in jobs:  # the filter off costs every run 40 m of separation, whatever the seed
+        fake_finished_run(tmp_path, job, args, 600.0 + 10 * job.seed - 40.0 * (job.condition == "filter-off"))
+    assert main(base) == 0
+    report = json.loads((tmp_path / "sweep.json").read_text())
+    assert [(c["scenario"], c["condition"]) for c in report["cells"]] == [("scenario1", "nominal"),
+                                                                          ("scenario1", "filter-off")]
+    assert report["cells"][1]["statistics"]["pso"]["metrics"]["min_uav_separation_m"]["median"] == 585.0
+    rows = {(r["algorithm"], r["metric"]): r for r in report["conditions_compared"]}
+    separation = rows["pso", "min_uav_separation_m"]
+    assert separation["pairs"] == 6 and separation["median_difference"] == -40.0 and separation["a12"] < 0.5
+    assert separation["p"] == pytest.approx(0.03125)  # exact signed rank: 6 pairs, all one sign
+    assert separation["holm_p"] >= separation["p"] and rows["pso", "success"]["p"] == 1.0  # equal pairs
+    page = (tmp_path / "sweep.md").read_text()
+    assert "## scenario1, condition filter-off" in page and "filter-off vs nominal" in page
+    assert (tmp_path / "box_scenario1_filter-off_min_uav_separation_m.png").is_file()

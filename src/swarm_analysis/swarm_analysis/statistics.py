@@ -2,8 +2,8 @@
 Wilcoxon rank-sum test and the win/tie/loss reading of it; for the closed-loop sweep the intervals
 and corrections a reviewer asks for (issue #26): Wilson score intervals of rates (a zero-count cell
 states its upper bound: 0/1000 -> <= 0.38 %), percentile-bootstrap intervals of medians (seeded),
-the Vargha-Delaney A12 effect size beside every p, and Holm's step-down correction across a
-table's comparisons.
+the Vargha-Delaney A12 effect size beside every p, the Wilcoxon signed-rank test for runs paired by
+seed, and Holm's step-down correction across a table's comparisons.
 
 The rank-sum test is Mann–Whitney U, asymptotic with tie and continuity correction (as MATLAB's
 ``ranksum`` for samples this size); p = 1 when both samples are one repeated value. A win (loss)
@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import binomtest, mannwhitneyu
+from scipy.stats import binomtest, mannwhitneyu, wilcoxon
 
 SIGNIFICANCE = 0.05
 CONFIDENCE = 0.95
@@ -91,3 +91,12 @@ def holm(pvalues: ArrayLike) -> NDArray[np.float64]:
     scaled = (len(order) - np.arange(len(order))) * p[order]
     adjusted[order] = np.minimum(np.maximum.accumulate(scaled), 1.0)
     return adjusted
+
+
+def signed_rank_p(x: ArrayLike, y: ArrayLike) -> float:
+    """Two-sided Wilcoxon signed-rank p of the pairs (x_i, y_i) (scipy; zero differences dropped); 1 when every
+    pair is equal."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if not np.any(x != y):
+        return 1.0
+    return float(wilcoxon(x, y, alternative="two-sided").pvalue)

@@ -1,17 +1,22 @@
 """Closed-loop Monte Carlo through the running system: ``./scripts/swarm sweep``.
 
-    ./scripts/swarm sweep --scenario config/scenario2.yaml --algorithms pso,vppso,fovppso --seeds 30 \\
-        [--jobs 2] [--first-seed 0] [--timeout SIM_S] [--rtf max|N] [--control-period S] \\
-        [--agents-per-process K] [--safety-filter on|off] [--allow-infeasible] [--set NODE:NAME:=VALUE ...] \
-        [--shard I/N|env] [--resume] --out DIR
+    ./scripts/swarm sweep --scenario config/scenario2.yaml [MORE.yaml ...] --algorithms pso,vppso,fovppso \\
+        --seeds 30 [--condition NAME:ARGS ...] [--jobs 2] [--first-seed 0] [--timeout SIM_S] [--rtf max|N] \\
+        [--control-period S] [--agents-per-process K] [--safety-filter on|off] [--allow-infeasible] \\
+        [--set NODE:NAME:=VALUE ...] [--shard I/N|env] [--resume] --out DIR
     ./scripts/swarm sweep --merge SHARD_DIR... --out DIR
 
-Every (algorithm, seed) is one lockstep ``swarm_bringup.launcher run`` (planner, agents, world,
+Axes: the scenarios (one or more files), the conditions (``--condition NAME:ARGS``: run options
+added to every run of it, checked against ``run``'s parser, e.g. ``filter-off:--safety-filter off``
+or ``loss20:--set agent:loss_probability:=0.2``), the algorithms and the seeds. Every (scenario,
+condition, algorithm, seed) is one lockstep ``swarm_bringup.launcher run`` (planner, agents, world,
 replanning; the planner seed is the run's seed), ``--jobs`` at a time, each on its own
 ROS_DOMAIN_ID (``--domain-base`` + job slot, printed), with ``--agents-per-process`` agent
 nodes per process (default 25: scenario 2's 9 agents in one process fly it ~2.4x faster on 2 cores
 than 9 processes; a lockstep run's outcome does not depend on the layout). Each run keeps its
-folder ``DIR/runs/<algorithm>-seed<k>/`` (summary.json, logs). Per algorithm the sweep reports the
+folder ``DIR/runs/[<scenario>-][<condition>-]<algorithm>-seed<k>/`` (summary.json, logs; the
+prefixes where the sweep has several scenarios or conditions). Per cell (scenario, condition) and
+algorithm the sweep reports the
 success rate (every UAV at its goal, no collision), collisions, the distributions of the minimum
 separation and clearances, formation RMS error, flown length, replans and planning wall time
 (from the planner's log), with the two-sided Wilcoxon rank-sum p of FO-VPPSO against every other
@@ -22,7 +27,8 @@ UAVs without ``--allow-infeasible``: launcher exit 3, nothing flew) is its own o
 algorithm as refused, out of the flight statistics. Per run the safety block of summary.json
 gives the breaches of every limit and the safety filter's fallbacks (``--safety-filter off``: the
 ablation). Rates carry 95 % Wilson intervals, medians percentile-bootstrap intervals, every p its Holm
-correction over the table's comparisons and the Vargha-Delaney A12 (swarm_analysis.statistics).
+correction over the table's comparisons and the Vargha-Delaney A12; the conditions are compared
+with the first paired by seed (signed rank; swarm_analysis.sweep_report).
 
 Shards: ``--shard I/N`` (or ``--shard env``: Slurm array or Kubernetes Indexed Job variables) runs
 every N-th run of the sweep's order from the I-th into its own --out, on ROS_DOMAIN_IDs shifted by
@@ -41,9 +47,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -56,43 +62,38 @@ from pathlib import Path
 from queue import Queue
 from typing import Any
 
-import numpy as np
 from tqdm import tqdm
 
 from swarm_analysis.provenance import code_state
-from swarm_analysis.statistics import a12, holm, median_interval, ranksum_p, statistics, wilson_interval
+from swarm_analysis.sweep_report import METRICS, cells, compare_conditions, sweep_markdown, write_box_plots
 from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int, speed_factor
 from swarm_planner.mission import PLANNERS
 from world_sim.scenario import ScenarioError, load_scenario
 
-REFERENCE = "fovppso"
 AGENTS_PER_PROCESS = 25  # scenario 2 alone on 2 cores: 12.2x with its 9 agents in one process, 5.0x with 9
 MAX_DOMAIN_ID = 101  # the highest ROS_DOMAIN_ID that is safe on Linux (ephemeral port range)
-# metric: (summary key or derived name, label, unit); all compared with the rank-sum test
-METRICS = {
-    "min_uav_separation_m": ("min UAV separation", "m"),
-    "min_terrain_clearance_m": ("min terrain clearance", "m"),
-    "min_obstacle_clearance_m": ("min obstacle clearance", "m"),
-    "formation_rms_error_m": ("formation RMS error", "m"),
-    "total_flown_length_km": ("flown length", "km"),
-    "replans": ("replans", ""),
-    "collisions": ("collided UAVs", ""),
-    "planning_wall_s": ("planning wall time", "s"),
-    "limit_breaches": ("breaches of a safety limit", ""),
-    "filter_fallbacks": ("safety filter fallbacks", ""),
-}
 EXIT_REFUSED = 3  # swarm_bringup.launcher: the world refused the plan
 PLAN_LINE = re.compile(r"\]: plan \d+ \(.*?\): .*?, ([0-9.]+) s wall")
 
 
+CONDITION = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
+
+
 @dataclass(frozen=True)
 class RunJob:
+    """One run: its planner and seed, the scenario (its label) and the condition (its name; "" for the one
+    default condition)."""
+
     algorithm: str
     seed: int
+    scenario: str = ""
+    condition: str = ""
 
     @property
     def name(self) -> str:
-        return f"{self.algorithm}-seed{self.seed}"
+        """Its folder: <algorithm>-seed<k>, prefixed by the scenario and the condition where the sweep has several."""
+        prefix = [part for part in (self.scenario, self.condition) if part]
+        return "-".join([*prefix, f"{self.algorithm}-seed{self.seed}"])
 
 
 def _algorithms(text: str) -> list[str]:
@@ -105,7 +106,12 @@ def _algorithms(text: str) -> list[str]:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog="swarm sweep", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", type=Path, help="scenario YAML (required unless --merge)")
+    parser.add_argument("--scenario", type=Path, nargs="+", help="scenario YAML file(s): each a cell of the sweep "
+                        "(required unless --merge)")
+    parser.add_argument("--condition", type=_condition, action="append", default=[], metavar="NAME:ARGS",
+                        help="a condition: run options added to every run of it (e.g. 'filter-off:--safety-filter off',"
+                             " 'loss20:--set agent:loss_probability:=0.2'); repeatable, each a cell; the first is the "
+                             "reference of the paired comparison (default: one condition, the runs as given)")
     parser.add_argument("--algorithms", type=_algorithms, default=["pso", "vppso", "fovppso"],
                         help="comma-separated planners (default pso,vppso,fovppso)")
     parser.add_argument("--seeds", type=positive_int, help="runs per algorithm (required unless --merge)")
@@ -136,8 +142,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="read back the runs DIR already holds, finished with the same settings, instead of "
                              "running them again (a long sweep in several sittings)")
     args = parser.parse_args(argv)
-    if args.merge is not None:
-        return args
+    if args.merge is None:
+        check_args(parser, args)
+    return args
+
+
+def check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """The checks across options (parser.error: exit 2 with a message)."""
     for flag in ("scenario", "seeds"):
         if getattr(args, flag) is None:
             parser.error(f"--{flag} is required (unless --merge)")
@@ -149,10 +160,40 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         except ValueError as error:
             parser.error(f"--shard env: {error}")
     try:
-        load_scenario(args.scenario)
+        for scenario in args.scenario:
+            load_scenario(scenario)
     except ScenarioError as error:
         parser.error(str(error))
-    return args
+    labels = scenario_labels(args.scenario)
+    if len(set(labels)) != len(labels):
+        parser.error(f"--scenario: the files must have distinct names, got {', '.join(labels)}")
+    names = [name for name, _ in args.condition]
+    if len(set(names)) != len(names):
+        parser.error(f"--condition: the names must be distinct, got {', '.join(names)}")
+
+
+def _condition(text: str) -> tuple[str, list[str]]:
+    """NAME:ARGS, the run options checked against ``run``'s own parser."""
+    from swarm_bringup.run_options import add_run_arguments
+
+    name, _, options = text.partition(":")
+    if not CONDITION.match(name):
+        raise argparse.ArgumentTypeError(f"expected NAME:ARGS with NAME of a-z, 0-9, '-', '_', got {text!r}")
+    words = shlex.split(options)
+    run_parser = argparse.ArgumentParser(prog="run", add_help=False, exit_on_error=False)
+    add_run_arguments(run_parser)
+    try:
+        _, unknown = run_parser.parse_known_args(words)
+    except argparse.ArgumentError as error:
+        raise argparse.ArgumentTypeError(f"condition {name}: {error}") from None
+    if unknown:
+        raise argparse.ArgumentTypeError(f"condition {name}: not options of run: {' '.join(unknown)}")
+    return name, words
+
+
+def scenario_labels(scenarios: list[Path]) -> list[str]:
+    """The scenarios' labels in run names and reports (their file stems)."""
+    return [Path(s).stem for s in scenarios]
 
 
 def _shard(text: str) -> tuple[int, int] | str:
@@ -191,7 +232,10 @@ def sweep_jobs(args: argparse.Namespace) -> list[RunJob]:
     """The runs of this sweep (or of its share): seed by seed, so that a stopped sweep stays balanced;
     share I of N takes every N-th from the I-th."""
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    jobs = [RunJob(a, seed) for seed in seeds for a in args.algorithms]
+    scenarios = scenario_labels(args.scenario) if len(args.scenario) > 1 else [""]
+    conditions = [name for name, _ in args.condition] or [""]
+    jobs = [RunJob(a, seed, scenario, condition) for seed in seeds for scenario in scenarios
+            for condition in conditions for a in args.algorithms]
     return jobs if args.shard is None else jobs[args.shard[0]::args.shard[1]]
 
 
@@ -206,12 +250,13 @@ def domain_ids(args: argparse.Namespace) -> list[int]:
 def sweep_settings(args: argparse.Namespace) -> dict[str, Any]:
     """What makes two shares parts of the same sweep (their runs' launcher settings but the algorithm and seed)."""
     launcher = run_settings(RunJob("ALGORITHM", -1), args)
-    return {"scenario": str(args.scenario), "algorithms": args.algorithms, "seeds": args.seeds,
-            "first_seed": args.first_seed, "launcher": launcher}
+    return {"scenarios": [str(s) for s in args.scenario], "conditions": [[n, w] for n, w in args.condition],
+            "algorithms": args.algorithms, "seeds": args.seeds, "first_seed": args.first_seed, "launcher": launcher}
 
 
 def launcher_command(job: RunJob, args: argparse.Namespace, out: Path) -> list[str]:
-    command = [sys.executable, "-m", "swarm_bringup.launcher", "run", str(args.scenario), "--algorithm",
+    scenario = args.scenario[scenario_labels(args.scenario).index(job.scenario)] if job.scenario else args.scenario[0]
+    command = [sys.executable, "-m", "swarm_bringup.launcher", "run", str(scenario), "--algorithm",
                job.algorithm, "--seed", str(job.seed), "--agents-per-process", str(args.agents_per_process),
                "--out", str(out)]
     for flag, value in (("--timeout", args.timeout), ("--control-period", args.control_period)):
@@ -225,7 +270,7 @@ def launcher_command(job: RunJob, args: argparse.Namespace, out: Path) -> list[s
         command.append("--allow-infeasible")
     for setting in args.set:
         command += ["--set", setting]
-    return command
+    return command + dict(args.condition).get(job.condition, [])
 
 
 def planning_wall_time(planner_log: Path) -> float | None:
@@ -246,7 +291,9 @@ def run_one(job: RunJob, args: argparse.Namespace, domains: Queue, stop: threadi
     """One run on a free domain id (or, with --resume, the same run found finished); its record
     (metrics, or the reason it failed)."""
     out = args.out / "runs" / job.name
-    record: dict[str, Any] = {"algorithm": job.algorithm, "seed": job.seed, "folder": str(out)}
+    record: dict[str, Any] = {"algorithm": job.algorithm, "seed": job.seed, "folder": str(out),
+                              "scenario": job.scenario or scenario_labels(args.scenario)[0],
+                              "condition": job.condition or "as given"}
     finished = out / "run.json"
     if args.resume and finished.is_file() and (out / "summary.json").is_file():
         earlier = json.loads(finished.read_text())
@@ -300,126 +347,28 @@ def _with_metrics(record: dict[str, Any], out: Path) -> dict[str, Any]:
     }
 
 
-def _rate(count: int, trials: int) -> dict[str, Any]:
-    """A rate with its 95 % Wilson interval (statistics.wilson_interval)."""
-    low, high = wilson_interval(count, trials)
-    return {"count": count, "trials": trials, "rate": count / trials if trials else None, "interval": [low, high]}
+def analysed(report: dict[str, Any]) -> dict[str, Any]:
+    """The report with its records sorted and its statistics: per cell (``cells``; ``statistics``: the first
+    cell's, the whole sweep's when it has one) and the conditions compared (sweep_report)."""
+    settings = report["settings"]
+    scenarios = scenario_labels([Path(s) for s in settings["scenarios"]])
+    conditions = [name for name, _ in settings["conditions"]] or ["as given"]
+    algorithms = settings["algorithms"]
+    runs = sorted(report["runs"], key=lambda r: (scenarios.index(r["scenario"]), conditions.index(r["condition"]),
+                                                  algorithms.index(r["algorithm"]), r["seed"]))
+    per_cell = cells(runs, scenarios, conditions, algorithms)
+    compared = compare_conditions(runs, scenarios, conditions, algorithms) if len(conditions) > 1 else []
+    return {**report, "runs": runs, "cells": per_cell, "statistics": per_cell[0]["statistics"],
+            "conditions_compared": compared}
 
 
-def summarise(records: list[dict[str, Any]], algorithms: list[str]) -> dict[str, Any]:
-    """Per algorithm: success and breach rates with Wilson intervals, metric distributions with bootstrap
-    intervals of the median; per metric against FO-VPPSO the rank-sum p, its Holm correction over the
-    table's comparisons and the Vargha-Delaney A12 (statistics.py)."""
-    done = {a: [r for r in records if r["algorithm"] == a and "failed" not in r and not r.get("refused")]
-            for a in algorithms}
-    result: dict[str, Any] = {}
-    for algorithm, runs in done.items():
-        breached = [r["limit_breaches"] > 0 for r in runs if r.get("limit_breaches") is not None]
-        entry: dict[str, Any] = {"runs": len(runs), "failed": sum(1 for r in records if r["algorithm"] == algorithm
-                                                                  and "failed" in r),
-                                 "refused": sum(1 for r in records if r["algorithm"] == algorithm and r.get("refused")),
-                                 "success_rate": float(np.mean([r["success"] for r in runs])) if runs else None,
-                                 "success": _rate(sum(bool(r["success"]) for r in runs), len(runs)),
-                                 "runs_below_a_limit": _rate(sum(breached), len(breached)),
-                                 "metrics": {}}
-        for metric in METRICS:
-            values = np.array([r[metric] for r in runs if r.get(metric) is not None], dtype=float)
-            entry["metrics"][metric] = statistics(values) | {"n": int(values.size),
-                                                             "median_interval": list(median_interval(values))} \
-                if values.size else {"n": 0}
-        result[algorithm] = entry
-    if REFERENCE in done:
-        compared = [(a, m) for a in algorithms if a != REFERENCE for m in (*METRICS, "success")]
-        tests = {}
-        for algorithm, metric in compared:
-            ref = np.array([r[metric] for r in done[REFERENCE] if r.get(metric) is not None], dtype=float)
-            other = np.array([r[metric] for r in done[algorithm] if r.get(metric) is not None], dtype=float)
-            tests[algorithm, metric] = (ranksum_p(ref, other)[0], a12(ref, other)) if ref.size and other.size \
-                else (None, None)
-        corrected = holm([math.nan if tests[key][0] is None else tests[key][0] for key in compared])
-        for algorithm in {a for a, _ in compared}:
-            keys = [key for key in compared if key[0] == algorithm]
-            result[algorithm]["ranksum_p_vs_fovppso"] = {m: tests[a, m][0] for a, m in keys}
-            result[algorithm]["holm_p_vs_fovppso"] = {
-                m: None if tests[a, m][0] is None else float(corrected[compared.index((a, m))]) for a, m in keys}
-            result[algorithm]["a12_fovppso_vs"] = {m: tests[a, m][1] for a, m in keys}
-    return result
-
-
-def _cell(stats: dict[str, Any]) -> str:
-    if not stats.get("n"):
-        return "n/a"
-    low, high = stats["median_interval"]
-    return f"{stats['median']:.4g} ({low:.4g}–{high:.4g}) [{stats['best']:.4g}, {stats['worst']:.4g}]"
-
-
-def _rate_cell(rate: dict[str, Any]) -> str:
-    if not rate["trials"]:
-        return "n/a"
-    low, high = rate["interval"]
-    bound = f"≤ {100 * high:.2g} %" if rate["count"] == 0 else f"{100 * low:.2g}–{100 * high:.2g} %"
-    return f"{rate['count']}/{rate['trials']} ({bound})"
-
-
-def sweep_markdown(stats: dict[str, Any], records: list[dict[str, Any]], args: argparse.Namespace) -> str:
-    algorithms = list(stats)
-    lines = [f"# Closed-loop sweep: {args.scenario.name}, {args.seeds} seeds from {args.first_seed}", "",
-             "Rates: count/runs (95 % Wilson interval; a zero count: its upper bound). Metrics: median (95 % "
-             "percentile-bootstrap interval) [min, max] over the finished runs. p: two-sided Wilcoxon rank-sum of "
-             "FO-VPPSO vs the algorithm, Holm-corrected over the table's comparisons; A12: Vargha-Delaney "
-             "P(FO-VPPSO's value > the other's) (0.5: no effect).", "", "| metric | " + " | ".join(algorithms) + " |",
-             "|---|" + "---|" * len(algorithms)]
-    lines.append("| runs flown (failed) | " + " | ".join(
-        f"{stats[a]['runs']} ({stats[a]['failed']})" for a in algorithms) + " |")
-    lines.append("| plans refused (infeasible) | " + " | ".join(str(stats[a]["refused"]) for a in algorithms) + " |")
-    lines.append("| success | " + " | ".join(_rate_cell(stats[a]["success"]) for a in algorithms) + " |")
-    lines.append("| runs below a safety limit | " + " | ".join(
-        _rate_cell(stats[a]["runs_below_a_limit"]) for a in algorithms) + " |")
-    for metric, (label, unit) in METRICS.items():
-        lines.append(f"| {label}{f' ({unit})' if unit else ''} | " + " | ".join(
-            _cell(stats[a]["metrics"][metric]) for a in algorithms) + " |")
-    others = [a for a in algorithms if "ranksum_p_vs_fovppso" in stats[a]]
-    if others:
-        lines += ["", "| FO-VPPSO vs: p, Holm p, A12 | " + " | ".join(others) + " |", "|---|" + "---|" * len(others)]
-        for metric in (*METRICS, "success"):
-            label = METRICS[metric][0] if metric in METRICS else "success"
-            lines.append(f"| {label} | " + " | ".join(
-                "n/a" if stats[a]["ranksum_p_vs_fovppso"][metric] is None
-                else f"{stats[a]['ranksum_p_vs_fovppso'][metric]:.3g}, {stats[a]['holm_p_vs_fovppso'][metric]:.3g}, "
-                     f"{stats[a]['a12_fovppso_vs'][metric]:.2f}" for a in others) + " |")
-    failed = [r for r in records if "failed" in r]
-    if failed:
-        lines += ["", "Failed runs:"] + [f"- {r['algorithm']} seed {r['seed']}: {r['failed']}" for r in failed]
-    return "\n".join(lines) + "\n"
-
-
-def write_box_plots(records: list[dict[str, Any]], algorithms: list[str], out: Path) -> list[Path]:
-    from matplotlib.figure import Figure
-
-    from swarm_analysis.figures import save_figure
-
-    paths = []
-    for metric, (label, unit) in METRICS.items():
-        groups = [[r[metric] for r in records if r["algorithm"] == a and "failed" not in r
-                   and r.get(metric) is not None] for a in algorithms]
-        if not any(groups):
-            continue
-        fig = Figure(figsize=(5, 3.5))
-        axis = fig.add_subplot()
-        axis.boxplot([g if g else [np.nan] for g in groups], tick_labels=algorithms)
-        axis.set_ylabel(f"{label} ({unit})" if unit else label)
-        axis.set_title(label)
-        paths.append(save_figure(fig, out / f"box_{metric}.png"))
-    return paths
-
-
-def write_reports(report: dict[str, Any], args: argparse.Namespace) -> list[Path]:
-    """sweep.json, sweep.md and the box plots of ``report`` into --out."""
-    (args.out / "sweep.json").write_text(json.dumps(report, indent=2) + "\n")
-    markdown = sweep_markdown(report["statistics"], report["runs"], args)
-    (args.out / "sweep.md").write_text(markdown)
+def write_reports(report: dict[str, Any], out: Path) -> list[Path]:
+    """sweep.json, sweep.md and the box plots of ``report`` into ``out``."""
+    (out / "sweep.json").write_text(json.dumps(report, indent=2) + "\n")
+    markdown = sweep_markdown(report)
+    (out / "sweep.md").write_text(markdown)
     print(markdown)
-    return write_box_plots(report["runs"], args.algorithms, args.out)
+    return write_box_plots(report, out)
 
 
 def merge(args: argparse.Namespace) -> int:
@@ -446,17 +395,14 @@ def merge(args: argparse.Namespace) -> int:
     if problems:
         print("swarm sweep --merge: refused:\n  " + "\n  ".join(problems), file=sys.stderr)
         return 2
-    settings = first["settings"]
-    args.scenario, args.algorithms = Path(settings["scenario"]), settings["algorithms"]
-    args.seeds, args.first_seed = settings["seeds"], settings["first_seed"]
-    records = sorted((run for report in reports for run in report["runs"]),
-                     key=lambda r: (args.algorithms.index(r["algorithm"]), r["seed"]))
     args.out.mkdir(parents=True, exist_ok=True)
-    report = {**{key: first[key] for key in ("scenario", "algorithms", "seeds", "first_seed", "settings", "code")},
-              "jobs": sum(r["jobs"] for r in reports), "interrupted": any(r["interrupted"] for r in reports),
-              "wall_time_s": sum(r["wall_time_s"] for r in reports), "merged_from": [str(f) for f in args.merge],
-              "shard": None, "statistics": summarise(records, args.algorithms), "runs": records}
-    figures = write_reports(report, args)
+    report = analysed({
+        **{key: first[key] for key in ("algorithms", "seeds", "first_seed", "settings", "code")},
+        "jobs": sum(r["jobs"] for r in reports), "interrupted": any(r["interrupted"] for r in reports),
+        "wall_time_s": sum(r["wall_time_s"] for r in reports), "merged_from": [str(f) for f in args.merge],
+        "shard": None, "runs": [run for report in reports for run in report["runs"]]})
+    records = report["runs"]
+    figures = write_reports(report, args.out)
     print(f"swarm sweep --merge: {len(records)} runs from {len(reports)} shares; wrote {args.out / 'sweep.json'}, "
           f"{args.out / 'sweep.md'} and {len(figures)} box plots")
     return 0
@@ -472,8 +418,11 @@ def main(argv: list[str] | None = None) -> int:
     for domain in domain_ids(args):
         domains.put(domain)
     share = "" if args.shard is None else f" (share {args.shard[0]} of {args.shard[1]})"
-    print(f"swarm sweep: {len(jobs)} runs{share} of {args.scenario} ({', '.join(args.algorithms)} x {args.seeds} "
-          f"seeds), {args.jobs} at a time on ROS_DOMAIN_ID {', '.join(map(str, domain_ids(args)))}",
+    cells = f"{len(args.scenario)} scenarios x {max(len(args.condition), 1)} conditions x " \
+        if len(jobs) and (len(args.scenario) > 1 or args.condition) else ""
+    print(f"swarm sweep: {len(jobs)} runs{share} of {', '.join(map(str, args.scenario))} ({cells}"
+          f"{', '.join(args.algorithms)} x {args.seeds} seeds), {args.jobs} at a time on ROS_DOMAIN_ID "
+          f"{', '.join(map(str, domain_ids(args)))}",
           file=sys.stderr, flush=True)
     stop = threading.Event()
     previous = signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -490,13 +439,11 @@ def main(argv: list[str] | None = None) -> int:
                     tqdm.write(f"  {record['algorithm']} seed {record['seed']}: {record['failed']}", file=sys.stderr)
     finally:
         signal.signal(signal.SIGINT, previous)
-    records.sort(key=lambda r: (args.algorithms.index(r["algorithm"]), r["seed"]))
-    report = {"scenario": str(args.scenario), "algorithms": args.algorithms, "seeds": args.seeds,
-              "first_seed": args.first_seed, "settings": sweep_settings(args), "code": code_state(),
-              "shard": list(args.shard) if args.shard else None, "jobs": args.jobs, "interrupted": stop.is_set(),
-              "wall_time_s": time.monotonic() - began, "statistics": summarise(records, args.algorithms),
-              "runs": records}
-    figures = write_reports(report, args)
+    report = analysed({"algorithms": args.algorithms, "seeds": args.seeds, "first_seed": args.first_seed,
+                       "settings": sweep_settings(args), "code": code_state(),
+                       "shard": list(args.shard) if args.shard else None, "jobs": args.jobs,
+                       "interrupted": stop.is_set(), "wall_time_s": time.monotonic() - began, "runs": records})
+    figures = write_reports(report, args.out)
     resumed = sum(bool(r.get("resumed")) for r in records)
     print(f"swarm sweep: {len(records)} runs ({resumed} read back) in {report['wall_time_s']:.0f} s; "
           f"wrote {args.out / 'sweep.json'}, {args.out / 'sweep.md'} and {len(figures)} box plots")
