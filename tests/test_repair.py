@@ -177,7 +177,7 @@ def test_the_bag_report_reads_the_diagnosis_and_bags_recorded_before_it() -> Non
     old = SimpleNamespace(uav_id=5, feasible=False)  # a PathCost recorded before issue #24
     plans = [{"plan_id": 1, "algorithm": "fovppso", "costs": [plan_cost(new), plan_cost(old),
                                                                plan_cost(SimpleNamespace(uav_id=0, feasible=True))]}]
-    assert plan_diagnosis(plans) == [{"plan_id": 1, "algorithm": "fovppso", "feasible_uavs": 1, "uavs": 3,
+    assert plan_diagnosis(plans) == [{"plan_id": 1, "algorithm": "fovppso", "reason": "", "feasible_uavs": 1, "uavs": 3,
                                       "infeasible": {"3": [{"kind": "climb", "leg": 0, "amount": 1.5, "other": -1},
                                                            {"kind": "separation", "leg": -1, "amount": 120.0,
                                                             "other": 4}],

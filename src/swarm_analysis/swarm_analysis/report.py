@@ -60,7 +60,7 @@ def plan_cost(cost: Any) -> dict[str, Any]:
 
 def plan_diagnosis(plans: list[dict]) -> list[dict[str, Any]]:
     """Per recorded plan: its id, algorithm, feasible UAVs and the infeasible UAVs' diagnosis."""
-    return [{"plan_id": plan["plan_id"], "algorithm": plan["algorithm"],
+    return [{"plan_id": plan["plan_id"], "algorithm": plan["algorithm"], "reason": plan.get("reason", ""),
              "feasible_uavs": sum(cost["feasible"] for cost in plan["costs"]), "uavs": len(plan["costs"]),
              "infeasible": {str(cost["uav_id"]): cost["violations"] for cost in plan["costs"] if not cost["feasible"]}}
             for plan in plans]
@@ -98,6 +98,7 @@ def _add_message(contents: BagContents, builder: TraceBuilder, topic: str, msg: 
         builder.add_plan(msg.plan_id)
         contents.plans.append({
             "plan_id": msg.plan_id, "algorithm": msg.algorithm, "uav_ids": list(msg.uav_ids),
+            "reason": str(getattr(msg, "reason", "")),  # bags recorded before it lack it
             "paths": [np.array([[q.pose.position.x, q.pose.position.y, q.pose.position.z] for q in path.poses])
                       for path in msg.paths],
             "costs": [plan_cost(cost) for cost in msg.costs]})

@@ -82,10 +82,11 @@ def _plans(plans: Sequence[Mapping[str, Any]]) -> str:
         worst = "; ".join(f"UAV {uav}: " + (", ".join(f"{v['kind']} on leg {v['leg']} by {v['amount']:.4g}"
                                                       for v in violations[:2]) or "(no diagnosis recorded)")
                           for uav, violations in plan["infeasible"].items())
-        rows.append((plan["plan_id"], plan["algorithm"], f"{plan['feasible_uavs']}/{plan['uavs']}", worst or "—"))
+        rows.append((plan["plan_id"], plan.get("reason") or "—", plan["algorithm"],
+                     f"{plan['feasible_uavs']}/{plan['uavs']}", worst or "—"))
     if not rows:
         return "<p>No plan recorded.</p>"
-    return _table(rows, ("plan", "algorithm", "feasible UAVs", "infeasible UAVs"))
+    return _table(rows, ("plan", "reason", "algorithm", "feasible UAVs", "infeasible UAVs"))
 
 
 def _settings(record: Mapping[str, Any]) -> str:

@@ -146,9 +146,9 @@ class RunMonitor(Node):
                                                              q.pose.position.z] for q in path.poses])
                                                    for path in msg.paths])
         if msg.plan_id > 0:
-            feasible = sum(cost.feasible for cost in msg.costs)
-            self.display.warn(f"t={seconds_of(msg.header.stamp):.1f} s: replan {msg.plan_id} ({msg.algorithm}) of "
-                              f"UAVs {list(msg.uav_ids)}: {feasible}/{len(msg.costs)} feasible")
+            feasible, why = sum(cost.feasible for cost in msg.costs), msg.reason or "no reason given"
+            self.display.warn(f"t={seconds_of(msg.header.stamp):.1f} s: replan {msg.plan_id} ({why}, {msg.algorithm}) "
+                              f"of UAVs {list(msg.replanned_ids)}: {feasible}/{len(msg.costs)} feasible in the plan")
 
 
 class StatusDisplay:

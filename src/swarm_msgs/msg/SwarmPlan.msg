@@ -2,6 +2,8 @@
 
 std_msgs/Header header            # stamp: time the plan was made; frame_id "world"
 uint32 plan_id                    # 0 for the first plan, +1 for each replan
+string reason                     # why: initial, threat (the moving obstacle), service (/swarm/replan), takeover
+uint32[] replanned_ids            # the UAVs this plan planned anew (the others keep their paths)
 string algorithm                  # "fovppso", "vppso", "pso" or "straight"
 uint64 seed                       # seed of the optimizer's random generator
 float64 cruise_speed              # m/s, nominal speed of the time parameterization of the paths

@@ -3,6 +3,8 @@ nav_msgs/Path, and back to waypoint arrays. Pose stamps carry the planned passin
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped
@@ -40,9 +42,11 @@ def path_arrays(msg: Path) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return points, times
 
 
-def plan_to_msg(plan: SwarmPlan, plan_id: int, stamp: Time) -> SwarmPlanMsg:
-    """swarm_msgs/SwarmPlan of a planned swarm."""
-    msg = SwarmPlanMsg(plan_id=plan_id, algorithm=plan.method, seed=int(plan.seed),
+def plan_to_msg(plan: SwarmPlan, plan_id: int, stamp: Time, reason: str = "",
+                replanned: Sequence[int] = ()) -> SwarmPlanMsg:
+    """swarm_msgs/SwarmPlan of a planned swarm (``reason`` and ``replanned``: why and which UAVs anew)."""
+    msg = SwarmPlanMsg(plan_id=plan_id, reason=reason, replanned_ids=[int(i) for i in replanned],
+                       algorithm=plan.method, seed=int(plan.seed),
                        cruise_speed=float(plan.cruise_speed), total_fitness=float(plan.total_fitness),
                        planning_time=float(plan.wall_time))
     msg.header.stamp = stamp

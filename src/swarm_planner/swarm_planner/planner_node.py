@@ -158,7 +158,7 @@ class PlannerNode(Node):
         applied, job = self.policy.finish(result), result.job
         if applied.plan is not None:
             stamp = time_msg(job.start_time) if self.lockstep else self.get_clock().now().to_msg()
-            msg = plan_to_msg(applied.plan, applied.plan_id, stamp)
+            msg = plan_to_msg(applied.plan, applied.plan_id, stamp, job.reason, job.replanned)
             for uav_id, path in zip(msg.uav_ids, msg.paths, strict=True):
                 self.published.publish(self.path_pubs[uav_id], path)
             self.published.publish(self.plan_pub, msg)
