@@ -36,7 +36,7 @@ def outcome(reference: NDArray[np.float64], other: NDArray[np.float64], p: float
     """'win', 'loss' or 'tie' of the reference against another algorithm at p < SIGNIFICANCE."""
     if p >= SIGNIFICANCE:
         return "tie"
-    difference = np.median(reference) - np.median(other)
+    difference = float(np.median(reference) - np.median(other))
     if difference == 0:
         difference = u - reference.size * other.size / 2.0
     return "win" if difference < 0 else "loss" if difference > 0 else "tie"
