@@ -211,6 +211,10 @@ class AgentNode(Node):
         status = self._status(msg.stamp, command, msg.mode) \
             if self.sync.status_due(stamp, command is not None or arrived) else None
         if command is not None:
+            if command.safety is not None and command.safety.fallback:  # to /rosout, as the status line shows it
+                self.get_logger().warn(f"t={stamp:.1f} s: safety filter fallback (nearest limit: "
+                                       f"{command.safety.binding or 'unknown'}): no command kept every margin",
+                                       throttle_duration_sec=1.0)
             x, y, z = map(float, command.acceleration)
             acceleration = (x, y, z)
             self.sync.commanded(nanoseconds_of(msg.stamp), (msg.stamp, acceleration, msg.velocity))
