@@ -23,7 +23,7 @@ from uav_agent.agent_core import FormationAgent, LinkSettings, message_uniform
 from uav_agent.formation_config import load_config
 from world_sim.lockstep import LockstepGate, PendingPlan, pace_delay, steps_per_period
 
-WALL_FIELDS = {"wall_time_s", "real_time_factor", "launcher_wall_time_s", "ros_domain_id", "bag", "scenario",
+WALL_FIELDS = {"wall_time_s", "real_time_factor", "launcher_wall_time_s", "ros_domain_id", "bag", "logs", "scenario",
                "requested_real_time_factor", "agents_per_process", "agent_topics", "process_exit_codes"}  # (layout)
 SECOND = 1_000_000_000
 

@@ -102,7 +102,7 @@ def _rate_cell(rate: dict[str, Any]) -> str:
     if not rate["trials"]:
         return "n/a"
     low, high = rate["interval"]
-    bound = f"≤ {100 * high:.2g} %" if rate["count"] == 0 else f"{100 * low:.2g}–{100 * high:.2g} %"
+    bound = f"≤ {100 * high:.3g} %" if rate["count"] == 0 else f"{100 * low:.3g}–{100 * high:.3g} %"
     return f"{rate['count']}/{rate['trials']} ({bound})"
 
 
