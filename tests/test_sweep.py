@@ -13,18 +13,9 @@ import numpy as np
 import pytest
 from conftest import REPO
 
-from swarm_analysis.sweep import (
-    PLAN_LINE,
-    RunJob,
-    domain_ids,
-    main,
-    parse_args,
-    run_one,
-    run_settings,
-    shard_from_environment,
-    sweep_jobs,
-)
+from swarm_analysis.sweep import PLAN_LINE, RunJob, main, parse_args, run_one, run_settings, sweep_jobs
 from swarm_analysis.sweep_report import summarise
+from swarm_analysis.sweep_shards import domain_ids, shard_from_environment
 
 
 @pytest.mark.parametrize("extra", [

@@ -55,7 +55,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -65,13 +64,13 @@ from typing import Any
 from tqdm import tqdm
 
 from swarm_analysis.provenance import code_state
-from swarm_analysis.sweep_report import METRICS, cells, compare_conditions, sweep_markdown, write_box_plots
+from swarm_analysis.sweep_report import METRICS, analysed, scenario_labels, write_reports
+from swarm_analysis.sweep_shards import MAX_DOMAIN_ID, domain_ids, merge, shard_argument, shard_from_environment
 from swarm_bringup.cli_args import non_negative_int, positive_float, positive_int, speed_factor
 from swarm_planner.mission import PLANNERS
 from world_sim.scenario import ScenarioError, load_scenario
 
 AGENTS_PER_PROCESS = 25  # scenario 2 alone on 2 cores: 12.2x with its 9 agents in one process, 5.0x with 9
-MAX_DOMAIN_ID = 101  # the highest ROS_DOMAIN_ID that is safe on Linux (ephemeral port range)
 EXIT_REFUSED = 3  # swarm_bringup.launcher: the world refused the plan
 PLAN_LINE = re.compile(r"\]: plan \d+ \(.*?\): .*?, ([0-9.]+) s wall")
 
@@ -131,7 +130,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--set", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="extra ROS parameter for every run (as for run)")
     parser.add_argument("--out", type=Path, required=True, help="output folder")
-    parser.add_argument("--shard", type=_shard, default=None, metavar="I/N|env",
+    parser.add_argument("--shard", type=shard_argument, default=None, metavar="I/N|env",
                         help="run only share I (0..N-1) of the runs, every N-th in the sweep's order; 'env': I and N "
                              "from SLURM_ARRAY_TASK_ID (- SLURM_ARRAY_TASK_MIN) and SLURM_ARRAY_TASK_COUNT, or "
                              "Kubernetes' JOB_COMPLETION_INDEX and SWARM_SHARD_COUNT")
@@ -191,43 +190,6 @@ def _condition(text: str) -> tuple[str, list[str]]:
     return name, words
 
 
-def scenario_labels(scenarios: list[Path]) -> list[str]:
-    """The scenarios' labels in run names and reports (their file stems)."""
-    return [Path(s).stem for s in scenarios]
-
-
-def _shard(text: str) -> tuple[int, int] | str:
-    if text == "env":
-        return text
-    index, _, count = text.partition("/")
-    try:
-        shard = int(index), int(count)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected I/N or env, got {text!r}") from None
-    if not (shard[1] >= 1 and 0 <= shard[0] < shard[1]):
-        raise argparse.ArgumentTypeError(f"expected 0 <= I < N, got {text!r}")
-    return shard
-
-
-def shard_from_environment(env: Mapping[str, str]) -> tuple[int, int]:
-    """(I, N) from a Slurm array job (SLURM_ARRAY_TASK_ID - SLURM_ARRAY_TASK_MIN, SLURM_ARRAY_TASK_COUNT) or a
-    Kubernetes Indexed Job (JOB_COMPLETION_INDEX, and SWARM_SHARD_COUNT: its completions)."""
-    if "SLURM_ARRAY_TASK_ID" in env:
-        names = ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT")
-        offset = env.get("SLURM_ARRAY_TASK_MIN", "0")
-    elif "JOB_COMPLETION_INDEX" in env:
-        names, offset = ("JOB_COMPLETION_INDEX", "SWARM_SHARD_COUNT"), "0"
-    else:
-        raise ValueError("neither SLURM_ARRAY_TASK_ID nor JOB_COMPLETION_INDEX is set")
-    try:
-        index, count = int(env[names[0]]) - int(offset), int(env[names[1]])
-    except (KeyError, ValueError):
-        raise ValueError(f"{names[0]} and {names[1]} must be set to integers") from None
-    if not 0 <= index < count:
-        raise ValueError(f"{names[0]} gives share {index}, outside 0..{count - 1}")
-    return index, count
-
-
 def sweep_jobs(args: argparse.Namespace) -> list[RunJob]:
     """The runs of this sweep (or of its share): seed by seed, so that a stopped sweep stays balanced;
     share I of N takes every N-th from the I-th."""
@@ -237,14 +199,6 @@ def sweep_jobs(args: argparse.Namespace) -> list[RunJob]:
     jobs = [RunJob(a, seed, scenario, condition) for seed in seeds for scenario in scenarios
             for condition in conditions for a in args.algorithms]
     return jobs if args.shard is None else jobs[args.shard[0]::args.shard[1]]
-
-
-def domain_ids(args: argparse.Namespace) -> list[int]:
-    """The job slots' ROS_DOMAIN_IDs: base + slot, shifted by I x jobs for share I (shares on one host differ
-    while N x jobs <= 102 - base), wrapped into base..MAX_DOMAIN_ID."""
-    shift = 0 if args.shard is None else args.shard[0] * args.jobs
-    span = MAX_DOMAIN_ID - args.domain_base + 1
-    return [args.domain_base + (shift + slot) % span for slot in range(args.jobs)]
 
 
 def sweep_settings(args: argparse.Namespace) -> dict[str, Any]:
@@ -345,67 +299,6 @@ def _with_metrics(record: dict[str, Any], out: Path) -> dict[str, Any]:
         "real_time_factor": summary.get("real_time_factor"),
         **{key: summary.get(key) for key in METRICS if key in summary},
     }
-
-
-def analysed(report: dict[str, Any]) -> dict[str, Any]:
-    """The report with its records sorted and its statistics: per cell (``cells``; ``statistics``: the first
-    cell's, the whole sweep's when it has one) and the conditions compared (sweep_report)."""
-    settings = report["settings"]
-    scenarios = scenario_labels([Path(s) for s in settings["scenarios"]])
-    conditions = [name for name, _ in settings["conditions"]] or ["as given"]
-    algorithms = settings["algorithms"]
-    runs = sorted(report["runs"], key=lambda r: (scenarios.index(r["scenario"]), conditions.index(r["condition"]),
-                                                  algorithms.index(r["algorithm"]), r["seed"]))
-    per_cell = cells(runs, scenarios, conditions, algorithms)
-    compared = compare_conditions(runs, scenarios, conditions, algorithms) if len(conditions) > 1 else []
-    return {**report, "runs": runs, "cells": per_cell, "statistics": per_cell[0]["statistics"],
-            "conditions_compared": compared}
-
-
-def write_reports(report: dict[str, Any], out: Path) -> list[Path]:
-    """sweep.json, sweep.md and the box plots of ``report`` into ``out``."""
-    (out / "sweep.json").write_text(json.dumps(report, indent=2) + "\n")
-    markdown = sweep_markdown(report)
-    (out / "sweep.md").write_text(markdown)
-    print(markdown)
-    return write_box_plots(report, out)
-
-
-def merge(args: argparse.Namespace) -> int:
-    """--merge: the shares' sweep.json joined into one sweep (exit 2, nothing written, if they do not fit)."""
-    reports = []
-    for folder in args.merge:
-        try:
-            reports.append(json.loads((folder / "sweep.json").read_text()))
-        except (OSError, ValueError) as error:
-            print(f"swarm sweep --merge: {folder / 'sweep.json'}: {error}", file=sys.stderr)
-            return 2
-    first = reports[0]
-    def commit(report: dict[str, Any]) -> Any:
-        return (report.get("code") or {}).get("head")
-
-    problems = [f"{folder}: {what} differs from {args.merge[0]}'s ({shown(first)} there, {shown(report)} here)"
-                for folder, report in zip(args.merge, reports, strict=True)
-                for what, shown in (("settings", lambda r: r.get("settings")), ("commit", commit))
-                if shown(report) != shown(first)]
-    shares = sorted(tuple(r.get("shard") or (0, 1)) for r in reports)
-    count = shares[0][1]
-    if shares != [(i, count) for i in range(count)]:
-        problems.append(f"the shares are {shares}, not each of 0..{count - 1} of {count} once")
-    if problems:
-        print("swarm sweep --merge: refused:\n  " + "\n  ".join(problems), file=sys.stderr)
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    report = analysed({
-        **{key: first[key] for key in ("algorithms", "seeds", "first_seed", "settings", "code")},
-        "jobs": sum(r["jobs"] for r in reports), "interrupted": any(r["interrupted"] for r in reports),
-        "wall_time_s": sum(r["wall_time_s"] for r in reports), "merged_from": [str(f) for f in args.merge],
-        "shard": None, "runs": [run for report in reports for run in report["runs"]]})
-    records = report["runs"]
-    figures = write_reports(report, args.out)
-    print(f"swarm sweep --merge: {len(records)} runs from {len(reports)} shares; wrote {args.out / 'sweep.json'}, "
-          f"{args.out / 'sweep.md'} and {len(figures)} box plots")
-    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,6 +13,7 @@ the median paired difference.
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -230,3 +231,32 @@ def write_box_plots(report: dict[str, Any], out: Path) -> list[Path]:
             axis.set_title(label if not prefix else f"{label}: {cell['scenario']}, {cell['condition']}")
             paths.append(save_figure(fig, out / f"box_{prefix}{metric}.png"))
     return paths
+
+
+def scenario_labels(scenarios: list[Path]) -> list[str]:
+    """The scenarios' labels in run names and reports (their file stems)."""
+    return [Path(s).stem for s in scenarios]
+
+
+def analysed(report: dict[str, Any]) -> dict[str, Any]:
+    """The report with its records sorted and its statistics: per cell (``cells``; ``statistics``: the first
+    cell's, the whole sweep's when it has one) and the conditions compared (sweep_report)."""
+    settings = report["settings"]
+    scenarios = scenario_labels([Path(s) for s in settings["scenarios"]])
+    conditions = [name for name, _ in settings["conditions"]] or ["as given"]
+    algorithms = settings["algorithms"]
+    runs = sorted(report["runs"], key=lambda r: (scenarios.index(r["scenario"]), conditions.index(r["condition"]),
+                                                  algorithms.index(r["algorithm"]), r["seed"]))
+    per_cell = cells(runs, scenarios, conditions, algorithms)
+    compared = compare_conditions(runs, scenarios, conditions, algorithms) if len(conditions) > 1 else []
+    return {**report, "runs": runs, "cells": per_cell, "statistics": per_cell[0]["statistics"],
+            "conditions_compared": compared}
+
+
+def write_reports(report: dict[str, Any], out: Path) -> list[Path]:
+    """sweep.json, sweep.md and the box plots of ``report`` into ``out``."""
+    (out / "sweep.json").write_text(json.dumps(report, indent=2) + "\n")
+    markdown = sweep_markdown(report)
+    (out / "sweep.md").write_text(markdown)
+    print(markdown)
+    return write_box_plots(report, out)
