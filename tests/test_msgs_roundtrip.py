@@ -66,3 +66,16 @@ def test_the_pure_mode_constants_are_the_message_constants():
 
     assert {mode.name: int(mode) for mode in UavMode} == {
         name.removeprefix("MODE_"): getattr(UavState, name) for name in dir(UavState) if name.startswith("MODE_")}
+
+
+@pytest.mark.ros
+def test_the_event_kind_names_follow_the_message_constants():
+    from swarm_msgs.msg import SwarmEvent
+    from world_sim.health import EVENT_KINDS
+
+    kinds = {getattr(SwarmEvent, name): name.removeprefix("KIND_") for name in dir(SwarmEvent)
+             if name.startswith("KIND_")}
+    assert len(EVENT_KINDS) == len(kinds) == max(kinds) + 1
+    assert {value: EVENT_KINDS[value].replace(" ", "_").upper() for value in kinds} == {
+        value: {"UAV": "SEPARATION", "DYNAMIC_OBSTACLE": "MOVING_OBSTACLE"}.get(name, name)
+        for value, name in kinds.items()}

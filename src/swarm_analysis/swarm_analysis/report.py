@@ -23,6 +23,7 @@ from rosbags.highlevel import AnyReader
 
 from swarm_bringup.run_metrics import RunTrace, TraceBuilder, formation_graph, run_metrics
 from uav_agent.formation_config import ConfigError, load_config
+from world_sim.health import EVENT_KINDS
 from world_sim.scenario import Scenario, parse_scenario
 
 
@@ -39,9 +40,6 @@ class BagContents:
     events: list[dict] = field(default_factory=list)  # /world/events: time_s, kind (a name), uav_id, ...
     run_record: dict = field(default_factory=dict)  # /world/run: the command line and settings (older bags: none)
 
-
-EVENT_KINDS = ("terrain", "obstacle", "moving obstacle", "separation", "goal reached", "plan infeasible",
-               "plan refused", "geofence")  # swarm_msgs/SwarmEvent KIND_* by value
 
 
 def _seconds(stamp) -> float:

@@ -25,6 +25,8 @@ from world_sim.uav_modes import MODE_ARRIVED, MODE_COLLIDED, MODE_HOLDING, UavMo
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs/DiagnosticStatus levels
 
+EVENT_KINDS = ("terrain", "obstacle", "moving obstacle", "separation", "goal reached", "plan infeasible",
+               "plan refused", "geofence")  # swarm_msgs/SwarmEvent KIND_* by value (tests/test_msgs_roundtrip.py)
 LIMIT_EVENTS = {0: "terrain clearance", 1: "obstacle clearance", 2: "moving-obstacle clearance",
                 3: "separation", 7: "geofence margin"}  # swarm_msgs/SwarmEvent kinds with a limit
 
